@@ -143,7 +143,8 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     speed: approach speed in m/s (default ship.approach_speed); rps: propeller rps (default: trimmed
     for a steady straight run at `speed` with the ship's MMG model); duration in s (default per
     manoeuvre); dt: fixed step in s (default L/U/80, 0.5 s for KVLCC2 full scale); method 'rk4'|'euler';
-    initial: optional (u, v, r) start velocities in m/s, m/s, rad/s (default straight at the speed).
+    initial: optional start (u, v, r) or (x, y, psi, u, v, r) in m, rad, m/s, rad/s (default: at the
+    origin heading north, straight at the speed).
     Output: SimResult with a track of t, x, y, psi, u, v, r, their derivatives, delta, n and the force
     components.  A diverging model stops with the time and reason (no NaN rows are returned).
     """
@@ -228,13 +229,14 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
 
     state = (0.0, 0.0, 0.0, u_init, 0.0, 0.0)
     if initial is not None:
-        if len(initial) != 3 or not all(math.isfinite(float(a)) for a in initial):
-            raise InputError(f"initial must be three finite numbers (u m/s, v m/s, r rad/s), got {initial!r}")
-        state = (0.0, 0.0, 0.0) + tuple(float(a) for a in initial)
+        if len(initial) not in (3, 6) or not all(math.isfinite(float(a)) for a in initial):
+            raise InputError("initial must be (u, v, r) or (x, y, psi, u, v, r), finite, in m, rad, m/s, "
+                             f"rad/s; got {initial!r}")
+        state = ((0.0, 0.0, 0.0) if len(initial) == 3 else ()) + tuple(float(a) for a in initial)
     delta = 0.0 if t_sched is None else delta_cmd
     n_now = rps
-    psi0 = 0.0
-    U_ref = max(U0, u_init)
+    psi0 = state[2]
+    U_ref = max(U0, u_init, math.hypot(state[3], state[4]))
     rows = [state]
     deltas = [delta]
     ns = [n_now]
