@@ -14,17 +14,18 @@ Definitions (DESIGN §5), shared by every figure below:
   followed to the level the rudder settles at (its largest deviation before it returns or reverses),
   and the execute time is where the rudder *began* to move: a straight line is fitted to the ramp
   samples between ``max(thr/A, 5 %)`` and 80 % of the step ``A`` and extrapolated back to
-  ``delta_0`` (a rate-limited ramp is linear, so this is exact for it even with coarse sampling; for
-  a ramp seen by fewer than two samples the line through the last still and the first moved sample
-  is used).  The result is kept between the sample before the last still one and the mid-ramp
-  sample.  If the rudder is already at >= half its largest magnitude at the first sample (the track
-  starts with the rudder applied) the execute time is the first time stamp.
+  ``delta_0`` (a rate-limited ramp is linear, so this is exact for it even with coarse sampling as
+  long as two samples lie on the ramp; a ramp seen by fewer samples starts at the last still
+  sample, i.e. up to one sample interval early).  The result is kept between the sample before
+  the last still one and the mid-ramp sample.  If the rudder is already at >= half its largest
+  magnitude at the first sample (the track starts with the rudder applied) the execute time is
+  the first time stamp (the rudder before it is taken as 0).
 * **Heading reference**: the heading *at execute*, ``psi_e`` = the value at the execute time of a
-  straight line fitted to the (unwrapped) heading over the last <= 20 samples up to the execute
+  straight line fitted to the (unwrapped) heading over the last <= 100 samples up to the execute
   (noise-robust, follows a slow yaw drift of the approach); the first heading if the track starts
   at execute.  Heading change = ``unwrap(psi) - psi_e``.  Checked against the SIMMAN 2008 KVLCC2
-  zig-zags (HSVA and MARIN), whose reference overshoots it reproduces within 0.1 deg; the
-  alternative "mean heading before execute" differs by < 0.05 deg on those files.
+  zig-zags (HSVA and MARIN): it reproduces their reference overshoots within 0.07 deg; the
+  alternatives "mean heading before execute" / "first heading" are within 0.1 / 0.2 deg.
 * **Turning circle** (:func:`turning_metrics`): origin = position at execute, "original course" =
   ``psi_e``.  Advance = distance along the original course from the origin to the position where
   |heading change| = 90 deg; transfer = lateral distance (towards the turning side) there;
@@ -36,29 +37,29 @@ Definitions (DESIGN §5), shared by every figure below:
   the fitted part.  A figure not reached is ``None`` and ``notes`` says why.
 * **Zig-zag** (:func:`zigzag_metrics`): the rudder's plateau levels are the medians of the samples
   beyond half the largest deviation from ``delta_0`` on either side; a *reversal* is a passage from
-  one plateau to the opposite one (hysteresis at half the deviation, the crossing of the
-  mid value between the plateaus locates it; a median filter of 5 samples protects the detection
-  from spikes).  Its time (``reversal_times_s``) is the start of the reversal, found like the
-  execute by extrapolating the ramp back to the old plateau; that is the instant the heading
-  change reached the switching heading.  Rudder amplitude = half the plateau-to-plateau distance
-  rounded to an integer degree (robust to a trim rudder on the approach); switching heading = the
-  |heading change| at the first reversal start, snapped *down* to a standard switching heading
-  (1, 5, 10, 15, ... deg or the rudder amplitude; ``_infer_switch``), because a measured rudder
-  reverses up to ~1.3 deg late (SIMMAN 2008 data) and plain rounding then gives 11 for a 10/10.  Overshoot k = the
-  extreme of the heading change (in the direction of the turn before reversal k) between reversal k
-  and reversal k+1 (or the end of the track), minus the switching heading.  The extreme is located
-  at the largest sample and refined with a least-squares parabola over the contiguous samples
-  within ``8 sigma_psi`` of it (``sigma_psi`` a robust noise estimate from 4th differences), i.e.
-  the parabola through the 3 samples around the extreme for clean data; an extreme is complete
-  when the heading has turned back before the next reversal / track end.  ``overshoot_time_s``
-  (time of each extreme, where r changes sign) and ``reversal_times_s`` are track times (t_s).
+  one plateau to the opposite one (hysteresis at half the deviation, the crossing of the mid value
+  between the plateaus locates it; a median filter of 5 samples protects the detection from spikes).
+  Its time (``reversal_times_s``) is the start of the reversal, found like the execute by
+  extrapolating the ramp back to the old plateau; that is the instant the heading change reached the
+  switching heading. Rudder amplitude = half the plateau-to-plateau distance rounded to an integer
+  degree (robust to a trim rudder on the approach); switching heading = the |heading change| at the
+  first reversal start, snapped *down* to a standard switching heading (1, 5, 10, 15, ... deg or the
+  rudder amplitude; ``_infer_switch``), because a measured rudder reverses up to ~1.3 deg late
+  (SIMMAN 2008 data) and plain rounding then gives 11 for a 10/10. Overshoot k = the extreme of the
+  heading change (in the direction of the turn before reversal k) between reversal k and reversal
+  k+1 (or the end of the track), minus the switching heading. The extreme is located at the largest
+  sample and refined with a least-squares parabola over the contiguous samples within ``8
+  sigma_psi`` of it (``sigma_psi`` a robust noise estimate from 4th differences), i.e. the parabola
+  through the 3 samples around the extreme for clean data; an extreme is complete when the heading
+  has turned back before the next reversal / track end. ``overshoot_time_s`` (time of each extreme,
+  where r changes sign) and ``reversal_times_s`` are track times (t_s).
 * **Initial turning** (:func:`initial_turning_distance`): distance travelled along the track
   (summed chords) from execute to |heading change| = 10 deg.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
@@ -70,7 +71,7 @@ from .errors import InputError
 
 _DEG = 180.0 / math.pi
 _RAD = math.pi / 180.0
-_N_REF = 20  # samples for the heading-reference fit before execute
+_N_REF = 100  # samples (at most) for the heading-reference line fit before execute
 
 
 # --------------------------------------------------------------------------------------------
@@ -147,7 +148,8 @@ def _crossing(t, h, target, i_start=0):
     f = _local_poly(t, h, i)
     g0, g1 = float(f(t[i - 1])) - target, float(f(t[i])) - target
     if g0 < 0.0 <= g1:
-        return float(brentq(lambda tq: float(f(tq)) - target, t[i - 1], t[i], xtol=1e-10 * max(1.0, abs(t[i]))))
+        tol = 1e-10 * max(1.0, abs(t[i]))
+        return float(brentq(lambda tq: float(f(tq)) - target, t[i - 1], t[i], xtol=tol))
     # numerically degenerate: linear interpolation between the bracketing samples
     return float(t[i - 1] + (t[i] - t[i - 1]) * (target - h[i - 1]) / (h[i] - h[i - 1]))
 
@@ -188,7 +190,7 @@ def _execute(t, d, threshold_deg=0.5) -> _Execute:
     thr = max(threshold_deg * _RAD, 4.0 * sig)
     dmax = float(np.max(np.abs(d)))
     if abs(d[0]) > thr and abs(d[0]) >= 0.5 * dmax:
-        return _Execute(float(t[0]), 0, float(d[0]), True)
+        return _Execute(float(t[0]), 0, 0.0, True)   # applied from a (presumed) neutral rudder
     ref = float(d[0])
     i1 = None
     for _ in range(2):
@@ -202,7 +204,7 @@ def _execute(t, d, threshold_deg=0.5) -> _Execute:
         ref = float(np.median(d[:i1]))
     if i1 is None:
         if abs(d[0]) > thr:  # constant, non-zero rudder for the whole track
-            return _Execute(float(t[0]), 0, float(d[0]), True)
+            return _Execute(float(t[0]), 0, 0.0, True)
         raise InputError("no rudder execute found: the rudder never departs from its initial angle "
                          f"by more than {max(threshold_deg, thr * _DEG):.2f} deg")
     s = 1.0 if d[i1] > ref else -1.0
@@ -651,6 +653,9 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
     The manoeuvre is ``track.meta.manoeuvre`` for a Track saying 'turning' or 'zigzag', else it is
     detected from the rudder signal.  ``speed`` (approach speed, m/s) defaults to
     :func:`approach_speed`.  Keys that do not apply are absent; figures not reached are None.
+    IMO criteria included: advance / tactical diameter (turning), initial turning (10 deg turning
+    or 10/10 zig-zag), 10/10 and 20/20 overshoots.  L/V is formed from the L and speed used here,
+    so for model-scale data pass full-scale L and speed (or Froude-scale) to get the ship's limits.
     """
     meta = getattr(track_or_df, "meta", None)
     df = _frame(track_or_df)
@@ -703,7 +708,7 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
             kw["zigzag_10"] = zz
         elif pair == (20, 20):
             kw["zigzag_20"] = zz
-        if round(zz.rudder_deg) == 10:
+        if pair == (10, 10):  # IMO allows the initial turning figure from the 10/10 zig-zag
             kw["initial"] = init
         imo = imo_check(L=L, speed=speed, **kw)
     out["imo"] = imo

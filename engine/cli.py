@@ -1,0 +1,315 @@
+"""Command line: `shipid simulate | metrics | samples | fit | predict | dashboard`.
+
+Bad arguments or files: one line on stderr and exit status 2.  `predict` exits with 3 when the
+fitted model diverges (the partial track is still written and marked in its metadata).
+(`dashboard` imports the dashboard package lazily; the engine itself never imports viser/plotly.)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from .errors import InputError
+
+EXIT_INPUT = 2
+EXIT_DIVERGED = 3
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints the usage too)
+        sys.stderr.write(f"shipid: error: {message}\n")
+        raise SystemExit(EXIT_INPUT)
+
+
+def _add_manoeuvre_args(p):
+    p.add_argument("--ship", default="kvlcc2", help="ship preset name or TOML path (default kvlcc2)")
+    p.add_argument("--manoeuvre", required=True, choices=("turning", "zigzag", "acceleration"))
+    p.add_argument("--rudder", type=float, default=None, metavar="DEG",
+                   help="rudder angle in deg (turning default 35, zigzag default 10)")
+    p.add_argument("--heading", type=float, default=None, metavar="DEG",
+                   help="zig-zag switching heading change in deg (default = rudder)")
+    p.add_argument("--side", choices=("starboard", "port"), default="starboard",
+                   help="turning side, or first rudder direction of a zig-zag")
+    p.add_argument("--speed", type=float, default=None, metavar="M_S", help="approach speed in m/s")
+    p.add_argument("--start-speed", type=float, default=None, metavar="M_S",
+                   help="acceleration: steady start speed in m/s (default half the approach speed)")
+    p.add_argument("--rps", type=float, default=None, help="propeller rps (default: trimmed for --speed)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="duration in s")
+    p.add_argument("--dt", type=float, default=None, metavar="S", help="integration step in s (default L/U/80)")
+    p.add_argument("--method", choices=("rk4", "euler"), default="rk4")
+    p.add_argument("--out", required=True, metavar="FILE.csv")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+
+
+def _manoeuvre(args):
+    from .simulate import Acceleration, TurningCircle, ZigZag
+
+    if args.manoeuvre == "turning":
+        return TurningCircle(rudder_deg=35.0 if args.rudder is None else args.rudder, side=args.side)
+    if args.manoeuvre == "zigzag":
+        return ZigZag(rudder_deg=10.0 if args.rudder is None else args.rudder, switch_deg=args.heading,
+                      first=args.side)
+    return Acceleration(start_speed=args.start_speed)
+
+
+def _check_rudder_arg(args):
+    if args.rudder is not None and not (math.isfinite(args.rudder) and abs(args.rudder) < 90):
+        raise InputError(f"--rudder must lie within +-90 deg, got {args.rudder}")
+    if args.rudder is not None and args.rudder < 0:
+        raise InputError("--rudder is a magnitude in deg; choose the direction with --side")
+
+
+def _load_tracks(paths, fmt):
+    try:
+        from .loaders import load_track
+    except ImportError:  # TEMP until loaders land
+        from .track import read_track
+        return [read_track(p) for p in paths]
+
+    return [load_track(p, format=fmt) for p in paths]
+
+
+def _check_out(path, force):
+    if Path(path).exists() and not force:
+        raise InputError(f"{path}: file exists (use --force to replace it)")
+
+
+def _write_sim(result, out, force):
+    from .track import write_track
+
+    _check_out(out, force)
+    write_track(result.track, out, overwrite=force)
+
+
+def cmd_simulate(args):
+    from .ship import load_ship
+    from .simulate import simulate
+
+    _check_rudder_arg(args)
+    ship = load_ship(args.ship)
+    res = simulate(ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
+                   dt=args.dt, method=args.method, name=Path(args.out).stem)
+    _write_sim(res, args.out, args.force)
+    print(f"wrote {args.out}: {len(res.track)} rows, {res.track.data['t_s'].iloc[-1]:.1f} s")
+    if res.diverged:
+        sys.stderr.write(f"shipid: warning: {res.reason}\n")
+        return EXIT_DIVERGED
+    return 0
+
+
+def _json_default(o):
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    raise TypeError(type(o).__name__)
+
+
+def cmd_metrics(args):
+    from .metrics import track_metrics
+    from .ship import load_ship
+
+    ship = load_ship(args.ship)
+    track = _load_tracks([args.file], args.format)[0]
+    m = track_metrics(track, ship.L)
+    if args.json:
+        print(json.dumps(m, default=_json_default))
+    else:
+        for k, v in m.items():
+            if k == "imo":
+                for crit, d in v.items():
+                    print(f"  IMO {crit}: {d['value']:.3g} (limit {d['limit']:.3g}) {'pass' if d['pass'] else 'FAIL'}")
+            else:
+                print(f"{k}: {v}")
+    return 0
+
+
+def cmd_samples(args):
+    from .samples import write_samples
+
+    paths = write_samples(args.out, ship_name=args.ship, overwrite=args.force)
+    print(f"wrote {len(paths)} sample tracks to {args.out}")
+    return 0
+
+
+def _termset(args):
+    from .terms import TermSet, preset, preset_names
+
+    spec = args.set
+    if spec in preset_names() or spec.lower() in preset_names():
+        ts = preset(spec)
+    elif Path(spec).is_file():
+        ts = TermSet.from_file(spec)
+    else:
+        ts = TermSet.from_names(spec, name="custom")
+    if args.exclude:
+        ts = ts.without([n for e in args.exclude for n in e.split(",") if n])
+    return ts
+
+
+def _settings(args):
+    from .identify import FitSettings, parse_rank
+
+    if args.rank and args.rcond is not None:
+        raise InputError("give either --rcond or --rank, not both")
+    return FitSettings(h=args.h, filter=args.filter, rcond=1e-9 if args.rcond is None else args.rcond,
+                       rank=parse_rank(args.rank), ridge=args.ridge, solver=args.solver, xg=args.xg,
+                       known=args.known).validated()
+
+
+def format_summary(result) -> str:
+    """Readable fit summary: coefficients with primed values, condition numbers, unresolved words."""
+    lines = [f"coefficient set '{result.set_name}' for ship '{result.ship}' "
+             f"({dict(result.provenance).get('rows')} rows, h = {dict(result.provenance).get('h_s'):g} s, "
+             f"x_G terms {'on' if result.xg else 'off'})"]
+    nd = dict(result.nondimensional)
+    from .terms import si_unit
+
+    for e in result.equations:
+        r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
+        lines.append(f"\n{e.equation}: rank {e.rank}/{len(e.names)}, condition number {e.condition_number:.3g} "
+                     f"(unscaled {e.condition_number_unscaled:.3g}), residual RMS {e.residual_rms:.4g}, R2 {r2}")
+        for n, v, se in zip(e.names, e.values, e.std_errors):
+            lines.append(f"  {n:<8} {v:>14.6g} {si_unit(n):<10} primed {nd[n]:>12.6f}  +- {se:.3g}")
+        for n, v in e.fixed:
+            lines.append(f"  {n:<8} {v:>14.6g} {si_unit(n):<10} primed {nd[n]:>12.6f}  (fixed)")
+        for u in e.unresolved:
+            lines.append(f"  unresolved (s = {u.singular_value:.2e}): {u.words}")
+        for w in e.warnings:
+            lines.append(f"  warning: {w}")
+    return "\n".join(lines)
+
+
+def cmd_fit(args):
+    from .coeffile import load_fit, save_fit, to_csv
+    from .identify import fit
+    from .ship import load_ship
+
+    ship = load_ship(args.ship)
+    ts = _termset(args)
+    settings = _settings(args)
+    fixed = None
+    if args.fix:
+        prev = load_fit(args.fix)
+        fixed = dict(prev.coefficients)
+        if args.fix_names:
+            names = [n for n in args.fix_names.split(",") if n]
+            missing = [n for n in names if n not in fixed]
+            if missing:
+                raise InputError(f"--fix-names: {', '.join(missing)} not in {args.fix}")
+            fixed = {n: fixed[n] for n in names}
+    tracks = _load_tracks(args.tracks, args.format)
+    out = Path(args.out)
+    _check_out(out, args.force)
+    if args.csv:
+        _check_out(args.csv, args.force)
+    result = fit(tracks, ship, ts, settings, fixed=fixed)
+    save_fit(result, out, overwrite=args.force)
+    if args.csv:
+        Path(args.csv).write_text(to_csv(result), encoding="utf-8")
+    print(format_summary(result))
+    print(f"\nwrote {out}")
+    return 0
+
+
+def cmd_predict(args):
+    from .coeffile import load_fit
+    from .model import predict
+    from .ship import load_ship
+    from .track import Track
+
+    _check_rudder_arg(args)
+    result = load_fit(args.coeffs)
+    ship = load_ship(args.ship)
+    res = predict(result, ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
+                  dt=args.dt, method=args.method, name=Path(args.out).stem)
+    _write_sim(res, args.out, args.force)
+    print(f"wrote {args.out}: {len(res.track)} rows, {res.track.data['t_s'].iloc[-1]:.1f} s")
+    if res.diverged:
+        sys.stderr.write(f"shipid: fitted model {res.reason} (partial track written, marked 'diverged')\n")
+        return EXIT_DIVERGED
+    return 0
+
+
+def cmd_dashboard(args):
+    from dashboard.app import main as run_dashboard  # lazy: viser/plotly only for this command
+
+    run_dashboard(args.host, args.port, args.tracks, args.ship)
+    return 0
+
+
+def build_parser():
+    p = _Parser(prog="shipid", description="Hydrodynamic coefficients from ship tracks (MMG, SVD).")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("simulate", help="simulate a manoeuvre with the ship's MMG model")
+    _add_manoeuvre_args(s)
+    s.set_defaults(func=cmd_simulate)
+
+    fmt_help = "track file format (default auto: shipid CSV, or SIMMAN 2008 HSVA/MARIN files)"
+    fmts = ("auto", "shipid", "simman-hsva", "simman-marin")
+    m = sub.add_parser("metrics", help="IMO manoeuvre characteristics of a track")
+    m.add_argument("file", metavar="FILE.csv")
+    m.add_argument("--ship", default="kvlcc2")
+    m.add_argument("--json", action="store_true", help="print one JSON object")
+    m.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
+    m.set_defaults(func=cmd_metrics)
+
+    sm = sub.add_parser("samples", help="regenerate the sample tracks")
+    sm.add_argument("--out", default=str(PROJECT_ROOT / "sample_tracks"), metavar="DIR")
+    sm.add_argument("--ship", default="kvlcc2")
+    sm.add_argument("--force", action="store_true", help="overwrite existing files")
+    sm.set_defaults(func=cmd_samples)
+
+    f = sub.add_parser("fit", help="identify coefficients from tracks")
+    f.add_argument("tracks", nargs="+", metavar="TRACK.csv")
+    f.add_argument("--ship", default="kvlcc2")
+    f.add_argument("--set", default="lar35", help="preset (lar35, taylor3, linear), a file, or NAME,NAME,...")
+    f.add_argument("--exclude", action="append", default=[], metavar="NAME", help="switch off coefficients")
+    f.add_argument("--h", type=float, default=None, metavar="S", help="differentiation step in s")
+    f.add_argument("--filter", default="none", help="none | ma:N | savgol:N,P")
+    f.add_argument("--rcond", type=float, default=None, help="relative singular-value threshold (default 1e-9)")
+    f.add_argument("--rank", default=None, help="rank per equation, e.g. X=8,Y=12,N=12")
+    f.add_argument("--ridge", type=float, default=0.0, metavar="K", help="ridge factor on the scaled matrix")
+    f.add_argument("--solver", choices=("svd", "lstsq"), default="svd")
+    f.add_argument("--xg", dest="xg", action="store_true", default=True, help="x_G rigid-body terms (default)")
+    f.add_argument("--no-xg", dest="xg", action="store_false", help="origin at the CG (x_G = 0), as the thesis")
+    f.add_argument("--known", choices=("auto", "model", "thrust", "columns"), default="auto")
+    f.add_argument("--fix", metavar="COEFFS.json", help="sequential fit: fix coefficients of an earlier fit")
+    f.add_argument("--fix-names", metavar="NAME,...", help="with --fix: only these coefficients")
+    f.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
+    f.add_argument("--out", required=True, metavar="COEFFS.json")
+    f.add_argument("--csv", metavar="COEFFS.csv", help="also export a CSV table")
+    f.add_argument("--force", action="store_true", help="overwrite existing output files")
+    f.set_defaults(func=cmd_fit)
+
+    pr = sub.add_parser("predict", help="simulate a manoeuvre with a fitted coefficient set")
+    pr.add_argument("coeffs", metavar="COEFFS.json")
+    _add_manoeuvre_args(pr)
+    pr.set_defaults(func=cmd_predict)
+
+    d = sub.add_parser("dashboard", help="start the browser dashboard")
+    d.add_argument("--host", default="127.0.0.1", help="0.0.0.0 serves the network")
+    d.add_argument("--port", type=int, default=8080)
+    d.add_argument("--tracks", default=str(PROJECT_ROOT / "sample_tracks"), metavar="DIR")
+    d.add_argument("--ship", default="kvlcc2")
+    d.set_defaults(func=cmd_dashboard)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as e:
+        sys.stderr.write(f"shipid: error: {' '.join(str(e).split())}\n")
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
