@@ -154,8 +154,11 @@ def _crossing(t, h, target, i_start=0):
     return float(t[i - 1] + (t[i] - t[i - 1]) * (target - h[i - 1]) / (h[i] - h[i - 1]))
 
 
-def _ramp_start(t, d, i_mid, old, new, f_lo, f_hi=0.8):
-    """Time a ramp from level ``old`` to ``new`` (passing f=0.5 at sample i_mid) left ``old``."""
+def _ramp_start(t, d, i_mid, old, new, f_lo, f_hi=0.8, f_still=1e-9):
+    """Time a ramp from level ``old`` to ``new`` (passing f=0.5 at sample i_mid) left ``old``.
+
+    f_still: fraction of the step below which the rudder counts as still at ``old`` (noise level);
+    the result is not allowed earlier than the sample before the last still one."""
     f = (d - old) / (new - old)
     n = len(t)
     j0 = i_mid
@@ -171,7 +174,10 @@ def _ramp_start(t, d, i_mid, old, new, f_lo, f_hi=0.8):
     else:
         a, b = j0, min(j0 + 1, n - 1)
         ts = t[a] if f[b] == f[a] else t[a] + (t[b] - t[a]) * (0.0 - f[a]) / (f[b] - f[a])
-    return float(np.clip(ts, t[max(j0 - 1, 0)], t[i_mid]))
+    jl = j0
+    while jl > 0 and f[jl] > f_still:
+        jl -= 1
+    return float(np.clip(ts, t[max(jl - 1, 0)], t[i_mid]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -217,7 +223,7 @@ def _execute(t, d, threshold_deg=0.5) -> _Execute:
     f = dev / A
     i_mid = i1 + int(np.flatnonzero(f[i1:j + 1] >= 0.5)[0])
     f_lo = min(max(thr / A, 0.05), 0.3)
-    te = _ramp_start(t, d, i_mid, ref, new, f_lo)
+    te = _ramp_start(t, d, i_mid, ref, new, f_lo, f_still=1e-9 + 4.0 * sig / A)
     ie = int(np.searchsorted(t, te))
     return _Execute(te, ie, ref, False)
 

@@ -1,0 +1,58 @@
+"""Ship presets: loading, validation errors naming the field, Froude scaling."""
+import math
+
+import pytest
+
+from engine.errors import InputError
+from engine.ship import froude_scale, load_ship, ship_from_dict
+
+
+def test_kvlcc2_mass_properties_match_design_table():
+    s = load_ship("kvlcc2")
+    assert s.mass.m == pytest.approx(3.20415e8)
+    assert s.mass.I_zG == pytest.approx(2.0507e12, rel=1e-4)
+    assert s.rudder.rate == pytest.approx(math.radians(2.32))
+
+
+def test_l7_is_froude_scaled():
+    full, l7 = load_ship("kvlcc2"), load_ship("kvlcc2_l7")
+    lam = 45.714
+    assert l7.L == pytest.approx(320 / lam)
+    assert l7.particulars.rho == 1000.0
+    assert l7.mass.m == pytest.approx(1000 * 312600 / lam**3)
+    assert l7.approach_speed == pytest.approx(7.9739 / math.sqrt(lam))
+    assert math.degrees(l7.rudder.rate) == pytest.approx(2.32 * math.sqrt(lam))  # ~15.7 deg/s
+    assert froude_scale(full, 1.0) == full
+
+
+def _doc():
+    import tomllib
+    from engine.ship import SHIPS_DIR
+    return tomllib.loads((SHIPS_DIR / "kvlcc2.toml").read_text())
+
+
+@pytest.mark.parametrize("section,field,value,needle", [
+    ("particulars", "L_pp", -1.0, "L_pp"), ("propeller", "w_P0", 1.5, "w_P0"),
+    ("rudder", "max_deg", 120.0, "max_deg"), ("hull", "Y_v", "x", "Y_v"),
+])
+def test_bad_field_is_named(section, field, value, needle):
+    doc = _doc()
+    doc[section][field] = value
+    with pytest.raises(InputError, match=needle):
+        ship_from_dict(doc, "test.toml")
+
+
+def test_missing_and_unknown_fields():
+    doc = _doc()
+    del doc["rudder"]["A_R"]
+    with pytest.raises(InputError, match="A_R"):
+        ship_from_dict(doc)
+    doc = _doc()
+    doc["hull"]["Y_vv"] = 0.1
+    with pytest.raises(InputError, match="unknown field.*Y_vv"):
+        ship_from_dict(doc)
+
+
+def test_unknown_ship():
+    with pytest.raises(InputError, match="unknown ship 'nope'"):
+        load_ship("nope")
