@@ -445,6 +445,12 @@ def body_kinematics(t, x, y, psi, h, filter=FilterSpec("none")) -> pd.DataFrame:
         raise InputError("x_m, y_m and psi_rad are all constant: the track does not move")
 
     if not _is_uniform(tt, h):
+        dt_med = float(np.median(np.diff(tt)))
+        if h < dt_med * (1 - 1e-9):
+            # linear up-sampling puts kinks between samples that the second derivative turns into
+            # spikes (KVLCC2 at h = 0.5 s on 1 s data: Xudot' comes out +0.29 instead of -0.022)
+            raise InputError(f"differentiation step h = {h:g} s is finer than the track's sampling "
+                             f"interval ({dt_med:g} s): choose h >= {dt_med:g} s")
         tg = _grid(tt, h)
         xs, ys, ps = (np.interp(tg, tt, a) for a in (xs, ys, ps))
         tt = tg

@@ -1,0 +1,389 @@
+"""Plotly figures and HTML tables of engine results: pure functions, no GUI state.
+
+Figures are built with explicit axis domains (no ``make_subplots``, which costs ~60 ms) and with
+decimated series so that a full refresh serialises in a few milliseconds.
+"""
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+import plotly.graph_objects as go
+
+from engine import columns as C
+from engine.identify import reference_primed
+from engine.terms import display_name, parse_term, si_unit
+
+EQ_COLORS = {"X": "#1f77b4", "Y": "#2ca02c", "N": "#d62728"}
+REF_COLOR = "#1d3557"        # reference: dark blue
+PRED_COLOR = "#e8590c"       # prediction: orange
+FONT = dict(family="Inter, Helvetica, Arial, sans-serif", size=11, color="#222")
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+           "#7f7f7f", "#bcbd22", "#17becf", "#393b79", "#637939", "#8c6d31", "#843c39",
+           "#7b4173", "#3182bd")
+_DEG = 180.0 / math.pi
+
+
+def _base_layout(title: str, **kw) -> dict:
+    lay = dict(template="plotly_white", font=FONT, title=dict(text=title, x=0.01, xanchor="left",
+                                                              font=dict(size=13)),
+               margin=dict(l=62, r=12, t=42, b=44), hovermode="x unified",
+               legend=dict(orientation="h", yanchor="bottom", y=1.0, xanchor="right", x=1.0,
+                           font=dict(size=10)))
+    lay.update(kw)
+    return lay
+
+
+def _decimate(a: np.ndarray, n: int = 700) -> np.ndarray:
+    step = max(1, int(math.ceil(len(a) / n)))
+    return a[::step]
+
+
+# ---------------------------------------------------------------------------------- SVD
+
+def singular_values_figure(result, thresholds: dict | None = None) -> go.Figure:
+    """Singular values of the column-scaled regression matrix per equation (log scale), the
+    truncation threshold as a dashed line, kept values filled, discarded values open."""
+    thresholds = dict(thresholds or {})
+    traces = []
+    tiny = 1e-17
+    for e in (result.equations if result is not None else ()):
+        s = np.asarray(e.singular_values, float)
+        if s.size == 0:
+            continue
+        idx = np.arange(1, s.size + 1)
+        kept = idx <= e.rank
+        col = EQ_COLORS[e.equation]
+        kappa = "∞" if not math.isfinite(e.condition_number) else f"{e.condition_number:.3g}"
+        name = f"{e.equation}: rank {e.rank}/{s.size}, κ = {kappa}"
+        y = np.maximum(s, tiny)
+        traces.append(go.Scatter(x=idx, y=y, mode="lines+markers", name=name, legendgroup=e.equation,
+                                 line=dict(color=col, width=1.5), uid=f"sv{e.equation}",
+                                 marker=dict(size=np.where(kept, 7, 9), color=np.where(kept, col, "white").tolist(),
+                                             line=dict(color=col, width=1.5)),
+                                 hovertemplate=f"{e.equation} σ%{{x}} = %{{y:.3e}}<extra></extra>"))
+        thr = thresholds.get(e.equation, e.threshold)
+        if thr and thr > 0:
+            traces.append(go.Scatter(x=[0.6, s.size + 0.4], y=[thr, thr], mode="lines", name=f"{e.equation} threshold",
+                                     legendgroup=e.equation, showlegend=False, uid=f"thr{e.equation}",
+                                     line=dict(color=col, width=1.2, dash="dash"),
+                                     hovertemplate=f"{e.equation} threshold %{{y:.2e}}<extra></extra>"))
+    fig = go.Figure(data=traces, layout=_base_layout(
+        "Singular values of the column-scaled regression matrix", hovermode="closest",
+        legend=dict(orientation="h", yanchor="top", y=-0.2, x=0, font=dict(size=10)),
+        margin=dict(l=62, r=12, t=36, b=86),
+        xaxis=dict(title=dict(text="index i (–)"), dtick=1, zeroline=False),
+        yaxis=dict(title=dict(text="σᵢ (–)"), type="log", exponentformat="power")))
+    fig.add_annotation(text="dashed: truncation threshold · open markers: discarded", xref="paper",
+                       yref="paper", x=0, y=1.0, yanchor="bottom", showarrow=False,
+                       font=dict(size=9, color="#666"))
+    return fig
+
+
+# ---------------------------------------------------------------------------------- tables
+
+_TABLE_CSS = (
+    "<style>"
+    ".sid-t{border-collapse:collapse;width:100%;font-size:11.5px;font-family:Inter,Helvetica,Arial,sans-serif}"
+    ".sid-t th{background:#f1f3f5;text-align:right;padding:3px 6px;border-bottom:1px solid #ccc;position:sticky;top:0}"
+    ".sid-t th:first-child,.sid-t td:first-child{text-align:left}"
+    ".sid-t td{padding:2px 6px;text-align:right;border-bottom:1px solid #eee;font-variant-numeric:tabular-nums;white-space:nowrap}"
+    ".sid-t tr.eq td{background:#f8f9fa;font-weight:600;text-align:left;color:#333}"
+    ".sid-t .u{color:#777;font-size:10.5px}"
+    ".sid-ok{color:#2b8a3e}.sid-mid{color:#e67700}.sid-bad{color:#c92a2a;font-weight:600}"
+    ".sid-note{font-size:11px;color:#555;margin:4px 0 8px 0}"
+    ".sid-banner{background:#fff4e6;border-left:4px solid #e8590c;padding:6px 8px;margin:4px 0 8px 0;font-size:12px}"
+    ".sid-err{background:#fff5f5;border-left:4px solid #c92a2a;padding:6px 8px;margin:4px 0 8px 0;font-size:12px}"
+    "</style>")
+
+
+def _fmt(x, digits=4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–" if x is None else str(x)
+    if x == 0:
+        return "0"
+    return f"{x:.{digits}g}" if 1e-3 <= abs(x) < 1e5 else f"{x:.{digits - 1}e}"
+
+
+def _err_class(pct: float) -> str:
+    a = abs(pct)
+    return "sid-ok" if a < 5 else "sid-mid" if a < 25 else "sid-bad"
+
+
+def coefficient_rows(result, ship) -> list[dict]:
+    """One dict per coefficient: name, equation, unit, value, primed, std_error, ref, err_pct, unresolved."""
+    if result is None:
+        return []
+    nd = dict(result.nondimensional)
+    ref = reference_primed(ship, result.names) if ship.hull is not None else {}
+    weak = {n for e in result.equations for u in e.unresolved for n, _ in u.weights}
+    rows = []
+    for name, val in result.coefficients:
+        r = ref.get(name)
+        p = nd[name]
+        err = (p - r) / abs(r) * 100.0 if r not in (None, 0) else None
+        rows.append(dict(name=name, equation=parse_term(name).equation, unit=si_unit(name), value=val,
+                         primed=p, std_error=result.std_error(name), ref=r, err_pct=err,
+                         unresolved=name in weak))
+    return rows
+
+
+def coefficient_table_html(result, ship) -> str:
+    if result is None:
+        return _TABLE_CSS + "<div class='sid-err'>No fit: see the notification for the reason.</div>"
+    rows = coefficient_rows(result, ship)
+    has_ref = any(r["ref"] is not None for r in rows)
+    head = ["Coefficient", "Value (SI)", "Unit", "Primed ′", "Std. error (SI)"]
+    if has_ref:
+        head += ["Reference ′", "Error"]
+    out = [_TABLE_CSS, "<table class='sid-t'><thead><tr>", *[f"<th>{h}</th>" for h in head], "</tr></thead><tbody>"]
+    eq_now = None
+    for r in rows:
+        if r["equation"] != eq_now:
+            eq_now = r["equation"]
+            e = result.equation(eq_now)
+            r2 = "–" if e.r2 is None else f"{e.r2:.6f}"
+            out.append(f"<tr class='eq'><td colspan='{len(head)}'>{ {'X': 'Surge force X', 'Y': 'Sway force Y', 'N': 'Yaw moment N'}[eq_now]}"
+                       f" <span class='u'>— rank {e.rank}/{len(e.names)}, R² = {r2}</span></td></tr>")
+        mark = (" <span title='part of an unresolved direction (see SVD tab)' style='color:#e67700'>⚠</span>"
+                if r["unresolved"] else "")
+        cells = [f"{display_name(r['name'], 'html')}{mark}", _fmt(r["value"]),
+                 f"<span class='u'>{html.escape(r['unit'])}</span>", _fmt(r["primed"]), _fmt(r["std_error"], 3)]
+        if has_ref:
+            if r["ref"] is None:
+                cells += ["–", "–"]
+            else:
+                pct = r["err_pct"]
+                cells += [_fmt(r["ref"]), "–" if pct is None else f"<span class='{_err_class(pct)}'>{pct:+.1f} %</span>"]
+        out.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    out.append("</tbody></table>")
+    note = ("Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed). "
+            "Reference: first-order equivalents of the ship file's MMG hull model (engine.identify.mmg_equivalent); "
+            "‘–’ where the MMG model has no counterpart.") if has_ref else \
+        "Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed)."
+    out.append(f"<div class='sid-note'>{note}</div>")
+    return "".join(out)
+
+
+def diagnostics_html(result) -> str:
+    if result is None:
+        return ""
+    head = ["Equation", "Rows", "Rank", "κ (scaled)", "κ (unscaled)", "Residual RMS", "R²"]
+    out = [_TABLE_CSS, "<table class='sid-t'><thead><tr>", *[f"<th>{h}</th>" for h in head], "</tr></thead><tbody>"]
+    for e in result.equations:
+        unit = "N m" if e.equation == "N" else "N"
+        out.append("<tr>" + "".join(f"<td>{c}</td>" for c in [
+            f"<b style='color:{EQ_COLORS[e.equation]}'>{e.equation}</b>", e.n_rows, f"{e.rank}/{len(e.names)}",
+            _fmt(e.condition_number, 3), _fmt(e.condition_number_unscaled, 3),
+            f"{_fmt(e.residual_rms, 3)} <span class='u'>{unit}</span>",
+            "–" if e.r2 is None else f"{e.r2:.6f}"]) + "</tr>")
+    out.append("</tbody></table>")
+    warn = [f"{e.equation}: {w}" for e in result.equations for w in e.warnings]
+    if warn:
+        out.append("<div class='sid-banner'>" + "<br>".join(html.escape(w) for w in warn) + "</div>")
+    return "".join(out)
+
+
+def unresolved_markdown(result) -> str:
+    if result is None:
+        return ""
+    lines = ["**Unresolved directions** — coefficient combinations the selected data cannot determine"]
+    any_ = False
+    for e in result.equations:
+        for u in e.unresolved:
+            any_ = True
+            lines.append(f"- **{e.equation}** (σ = {u.singular_value:.2e}): {u.words}  \n"
+                         f"  `{u.combination}`")
+    if not any_:
+        lines.append("- none: every equation has full rank with the current threshold / rank. "
+                     "Raise the threshold or lower the rank to see which combinations are weakest.")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------- IMO
+
+_TURN_ROWS = (("advance_L", "Advance", "L"), ("transfer_L", "Transfer", "L"),
+              ("tactical_diameter_L", "Tactical diameter", "L"),
+              ("steady_turning_diameter_m", "Steady turning diameter", "m"),
+              ("time_to_90_s", "Time to 90° heading change", "s"),
+              ("time_to_180_s", "Time to 180° heading change", "s"),
+              ("initial_turning_distance_L", "Distance to 10° heading change", "L"))
+_IMO_NAMES = {"advance": "Advance ≤ 4.5 L", "tactical_diameter": "Tactical diameter ≤ 5 L",
+              "initial_turning": "Initial turning ≤ 2.5 L",
+              "zigzag_10_first_overshoot": "10/10 first overshoot", "zigzag_10_second_overshoot": "10/10 second overshoot",
+              "zigzag_20_first_overshoot": "20/20 first overshoot ≤ 25°"}
+
+
+def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, prediction=None,
+                   errors: tuple = ()) -> str:
+    out = [_TABLE_CSS]
+    for stage, msg in errors:
+        out.append(f"<div class='sid-err'><b>{html.escape(stage)}:</b> {html.escape(msg)}</div>")
+    if prediction is not None and prediction.diverged:
+        out.append(f"<div class='sid-banner'><b>Prediction diverged</b> at t = {prediction.t_stop:.1f} s — "
+                   f"{html.escape(prediction.reason)}. The fitted set is unstable for this manoeuvre; the "
+                   "curves stop there.</div>")
+    mr, mp = metrics_ref or {}, metrics_pred or {}
+    kind = mr.get("manoeuvre") or mp.get("manoeuvre")
+    rows = []
+    if kind == "turning":
+        rows = [(lbl, unit, mr.get(k), mp.get(k)) for k, lbl, unit in _TURN_ROWS]
+    elif kind == "zigzag":
+        n = max(len(mr.get("overshoot_deg") or []), len(mp.get("overshoot_deg") or []))
+        for i in range(n):
+            a = (mr.get("overshoot_deg") or [])[i:i + 1]
+            b = (mp.get("overshoot_deg") or [])[i:i + 1]
+            rows.append((f"Overshoot {i + 1}", "°", a[0] if a else None, b[0] if b else None))
+        rows.append(("Distance to 10° heading change", "L", mr.get("initial_turning_distance_L"),
+                     mp.get("initial_turning_distance_L")))
+    if rows:
+        out.append("<table class='sid-t'><thead><tr><th>Figure</th><th>Unit</th><th>Reference</th>"
+                   "<th>Prediction</th><th>Difference</th></tr></thead><tbody>")
+        for lbl, unit, a, b in rows:
+            d = "–"
+            if a is not None and b is not None and a != 0:
+                pct = (b - a) / abs(a) * 100
+                d = f"<span class='{_err_class(pct)}'>{pct:+.1f} %</span>"
+            out.append(f"<tr><td>{lbl}</td><td><span class='u'>{unit}</span></td><td>{_fmt(a)}</td>"
+                       f"<td>{_fmt(b)}</td><td>{d}</td></tr>")
+        out.append("</tbody></table>")
+    imo_r, imo_p = mr.get("imo") or {}, mp.get("imo") or {}
+    keys = [k for k in _IMO_NAMES if k in imo_r or k in imo_p]
+    if keys:
+        out.append("<table class='sid-t' style='margin-top:6px'><thead><tr><th>IMO MSC.137(76)</th><th>Limit</th>"
+                   "<th>Reference</th><th>Prediction</th></tr></thead><tbody>")
+        for k in keys:
+            a, b = imo_r.get(k) or {}, imo_p.get(k) or {}
+            lim = a.get("limit", b.get("limit"))
+            unit = a.get("unit", b.get("unit", ""))
+
+            def cell(c):
+                if not c or c.get("value") is None:
+                    return "–"
+                ok = c.get("pass")
+                sym = "<span class='sid-ok'>✓</span>" if ok else "<span class='sid-bad'>✗</span>"
+                return f"{_fmt(c['value'])} {sym}"
+            out.append(f"<tr><td>{_IMO_NAMES[k]}</td><td>{_fmt(lim)} <span class='u'>{unit}</span></td>"
+                       f"<td>{cell(a)}</td><td>{cell(b)}</td></tr>")
+        out.append("</tbody></table>")
+    if not rows and not keys:
+        notes = (mr.get("notes") or []) + (mp.get("notes") or [])
+        msg = "; ".join(dict.fromkeys(notes)) or "no rudder manoeuvre"
+        out.append(f"<div class='sid-note'>No IMO figures for this manoeuvre ({html.escape(msg)}).</div>")
+    return "".join(out)
+
+
+# ---------------------------------------------------------------------------------- time series
+
+def _stacked(n: int, gap: float = 0.035) -> tuple[list, dict]:
+    h = (1.0 - gap * (n - 1)) / n
+    doms, lay = [], {}
+    for i in range(n):
+        top = 1.0 - i * (h + gap)
+        doms.append((top - h, top))
+    for i, d in enumerate(doms):
+        k = "" if i == 0 else str(i + 1)
+        lay[f"yaxis{k}"] = dict(domain=list(d), anchor=f"x{k}", zeroline=False)
+        lay[f"xaxis{k}"] = dict(anchor=f"y{k}", matches="x" if i else None, showticklabels=(i == n - 1),
+                                 zeroline=False)
+    lay[f"xaxis{n if n > 1 else ''}"]["title"] = dict(text="t (s)")
+    return doms, lay
+
+
+TS_ROWS = ((C.U, "u (m/s)", 1.0), (C.V, "v (m/s)", 1.0), (C.R, "r (°/s)", _DEG), (C.PSI, "ψ (°)", _DEG),
+           (C.DELTA, "δ (°)", _DEG))
+
+
+def time_series_figure(ref_df, pred_df, ref_name="reference", pred_name="prediction") -> go.Figure:
+    _, lay = _stacked(len(TS_ROWS))
+    traces = []
+    for i, (col, label, k) in enumerate(TS_ROWS):
+        ax = "" if i == 0 else str(i + 1)
+        lay[f"yaxis{ax}"]["title"] = dict(text=label, font=dict(size=10))
+        for df, name, color, dash in ((ref_df, ref_name, REF_COLOR, "solid"), (pred_df, pred_name, PRED_COLOR, "dash")):
+            if df is None or col not in df.columns:
+                continue
+            t = _decimate(df[C.T].to_numpy())
+            y = _decimate(df[col].to_numpy()) * k
+            if col == C.PSI:
+                y = np.unwrap(y / _DEG) * _DEG
+            traces.append(go.Scatter(x=t, y=y, mode="lines", name=name, legendgroup=name, showlegend=(i == 0),
+                                     line=dict(color=color, width=1.6, dash=dash), xaxis=f"x{ax}", yaxis=f"y{ax}",
+                                     uid=f"{col}-{name[:4]}", hovertemplate=f"%{{y:.4g}}"))
+    lay = _base_layout("Time series — reference vs prediction", **lay)
+    lay["margin"] = dict(l=62, r=12, t=48, b=40)
+    return go.Figure(data=traces, layout=lay)
+
+
+# ---------------------------------------------------------------------------------- forces
+
+def _si_scale(vmax: float, moment: bool) -> tuple[float, str]:
+    base = "N m" if moment else "N"
+    for k, p in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if vmax >= k:
+            return k, p + base
+    return 1.0, base
+
+
+EQ_TITLES = {"X": "Surge force X", "Y": "Sway force Y", "N": "Yaw moment N"}
+
+
+def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None = None) -> go.Figure:
+    """Per-coefficient contributions c_i·φ_i to one equation over time (thesis Figs. 8.9–8.16),
+    with the hull total, the known (propeller + rudder) force and the rigid-body side."""
+    if not parts or eq not in parts:
+        return go.Figure(layout=_base_layout(f"{EQ_TITLES[eq]} — no data"))
+    df = parts[eq]
+    t = df[C.T].to_numpy()
+    coef = [c for c in df.columns if c not in (C.T, "hull_total", "known", "rigid_body")]
+    if top:
+        rms = {c: float(np.sqrt(np.mean(df[c].to_numpy() ** 2))) for c in coef}
+        coef = sorted(coef, key=lambda c: -rms[c])[:top]
+    extra = [c for c in ("hull_total", "known", "rigid_body") if c in df.columns]
+    vmax = max([float(np.max(np.abs(df[c].to_numpy()))) for c in coef + extra] + [1e-30])
+    k, unit = _si_scale(vmax, eq == "N")
+    traces = []
+    for i, c in enumerate(coef):
+        traces.append(go.Scatter(x=t, y=df[c].to_numpy() / k, mode="lines", name=display_name(c, "html"),
+                                 uid=f"f{c}", line=dict(width=1.3, color=PALETTE[i % len(PALETTE)]),
+                                 hovertemplate="%{y:.4g}"))
+    styles = {"hull_total": ("hull total Σ", dict(color="#000", width=2.2)),
+              "known": ("propeller + rudder", dict(color="#868e96", width=1.8, dash="dash")),
+              "rigid_body": ("rigid body (inertia)", dict(color="#000", width=1.4, dash="dot"))}
+    for c in extra:
+        name, line = styles[c]
+        traces.append(go.Scatter(x=t, y=df[c].to_numpy() / k, mode="lines", name=name, uid=f"f{c}", line=line,
+                                 hovertemplate="%{y:.4g}"))
+    title = f"{EQ_TITLES[eq]} — contributions on {label}" if label else EQ_TITLES[eq]
+    lay = _base_layout(title, hovermode="x", xaxis=dict(title=dict(text="t (s)")),
+                       yaxis=dict(title=dict(text=f"{eq} contribution ({unit})")),
+                       legend=dict(orientation="v", x=1.01, y=1.0, xanchor="left", font=dict(size=10)),
+                       margin=dict(l=62, r=8, t=36, b=40))
+    return go.Figure(data=traces, layout=lay)
+
+
+# ---------------------------------------------------------------------------------- plan (report)
+
+def plan_figure(ref_df, pred_df, contours_ref=None, contours_pred=None, ref_name="reference",
+                pred_name="prediction") -> go.Figure:
+    """Plan view for the HTML report: east to the right, north up, equal scale, metres."""
+    traces = []
+    for df, name, color, dash, cont in ((ref_df, ref_name, REF_COLOR, "solid", contours_ref),
+                                        (pred_df, pred_name, PRED_COLOR, "dash", contours_pred)):
+        if df is None:
+            continue
+        traces.append(go.Scatter(x=_decimate(df[C.Y].to_numpy(), 1500), y=_decimate(df[C.X].to_numpy(), 1500),
+                                 mode="lines", name=name, line=dict(color=color, width=1.8, dash=dash)))
+        if cont is not None and len(cont):
+            xs, ys = [], []
+            for poly in cont:
+                xs += list(poly[:, 0]) + [poly[0, 0], None]
+                ys += list(poly[:, 1]) + [poly[0, 1], None]
+            traces.append(go.Scatter(x=xs, y=ys, mode="lines", fill="toself", name=f"{name} contours",
+                                     line=dict(color=color, width=1), opacity=0.6, showlegend=False,
+                                     hoverinfo="skip"))
+    lay = _base_layout("Plan view (north up)", hovermode="closest",
+                       xaxis=dict(title=dict(text="y, east (m)"), zeroline=False),
+                       yaxis=dict(title=dict(text="x, north (m)"), scaleanchor="x", scaleratio=1, zeroline=False))
+    return go.Figure(data=traces, layout=lay)

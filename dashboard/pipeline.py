@@ -1,0 +1,314 @@
+"""The recompute pipeline of one dashboard session: settings -> fit -> prediction -> metrics/forces.
+
+Pure engine calls (the dashboard adds no physics).  `Settings` is the frozen snapshot of one
+user's choices; `Pipeline.run(settings, tracks)` returns a frozen `Results`.  Expensive steps are
+memoised on their inputs: the regression data (differentiation) per (tracks, h, filter, known),
+the fit per (data, terms, numerics), the prediction per (fit, manoeuvre), and the MMG reference of
+a standard manoeuvre in a cache shared by all sessions (it depends on the ship only).
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+
+from engine import columns as C
+from engine.decompose import decompose
+from engine.errors import InputError
+from engine.identify import FitSettings, default_h, fit, regression_data
+from engine.kinematics import track_kinematics
+from engine.metrics import track_metrics
+from engine.model import FittedModel, replay_schedule
+from engine.ship import Ship
+from engine.simulate import Acceleration, TurningCircle, ZigZag, simulate
+from engine.terms import TermSet, preset
+from engine.track import Track
+
+EQS = ("X", "Y", "N")
+PREVIEW_DT = 1.0  # s at full scale (Froude-scaled below); converged to < 0.01 % for KVLCC2
+
+#: standard manoeuvres offered for prediction: key -> (label, manoeuvre)
+STANDARD = OrderedDict([
+    ("turning_35_starboard", ("Turning circle 35° starboard", TurningCircle(35, "starboard"))),
+    ("turning_35_port", ("Turning circle 35° port", TurningCircle(35, "port"))),
+    ("zigzag_10_10_starboard", ("Zig-zag 10°/10° starboard", ZigZag(10, first="starboard"))),
+    ("zigzag_10_10_port", ("Zig-zag 10°/10° port", ZigZag(10, first="port"))),
+    ("zigzag_20_20_starboard", ("Zig-zag 20°/20° starboard", ZigZag(20, first="starboard"))),
+    ("zigzag_20_20_port", ("Zig-zag 20°/20° port", ZigZag(20, first="port"))),
+    ("acceleration", ("Straight acceleration", Acceleration())),
+])
+DEFAULT_TRACKS = ("acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard",
+                  "turning_35_starboard")
+PREDICTION = "prediction"   # forces_on value: the kinematics of the predicted manoeuvre
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything one user chose; hashable, so it keys the caches."""
+    tracks: tuple = ()                 # selected track names (merged into the fit)
+    preset: str = "lar35"
+    terms: tuple = ()                  # enabled coefficient names, in preset order
+    xg: bool = True
+    h: float = 1.0
+    filter: str = "none"
+    known: str = "auto"
+    solver: str = "svd"                # 'svd' | 'lstsq'
+    truncation: str = "threshold"      # 'threshold' | 'rank'
+    log_rcond: tuple = (("X", -9.0), ("Y", -9.0), ("N", -9.0))   # log10 relative threshold per eq
+    rank: tuple = ()                   # (("X", n), ...) used when truncation == 'rank'
+    ridge: float = 0.0
+    manoeuvre: str = "std:turning_35_starboard"   # 'std:<key>' or 'track:<name>'
+    forces_on: str = ""                # a selected track name or PREDICTION ('' = automatic)
+
+    def rcond_for(self, eq: str) -> float:
+        return 10.0 ** float(dict(self.log_rcond).get(eq, -9.0))
+
+
+def default_settings(tracks: list[Track], ship: Ship) -> Settings:
+    names = [t.name for t in tracks]
+    sel = tuple(n for n in names if n in DEFAULT_TRACKS) or tuple(names[:1])
+    man = "std:turning_35_starboard" if ship.hull is not None else f"track:{names[0]}"
+    return Settings(tracks=sel, preset="lar35", terms=preset("lar35").names, h=default_h(ship),
+                    manoeuvre=man)
+
+
+def manoeuvre_options(tracks: list[Track], ship: Ship) -> "OrderedDict[str, str]":
+    """label -> manoeuvre key, standard manoeuvres first (only with a reference MMG model)."""
+    out = OrderedDict()
+    if ship.hull is not None:
+        for key, (label, _) in STANDARD.items():
+            out[label] = f"std:{key}"
+    for t in tracks:
+        out[f"Track: {t.name}"] = f"track:{t.name}"
+    return out
+
+
+@dataclass(frozen=True)
+class Results:
+    settings: Settings
+    fit: object = None                 # FitResult or None
+    data: pd.DataFrame | None = None   # regression data of the selected tracks
+    thresholds: tuple = ()             # ((eq, absolute threshold on the scaled singular values), ...)
+    reference: Track | None = None     # reference track of the predicted manoeuvre
+    reference_label: str = ""
+    prediction: object = None          # SimResult or None
+    metrics_ref: dict | None = None
+    metrics_pred: dict | None = None
+    forces: dict | None = None         # {'X'|'Y'|'N': DataFrame} from engine.decompose
+    forces_label: str = ""
+    errors: tuple = ()                 # (stage, message) of the steps that failed
+    notes: tuple = ()
+    timings: tuple = ()                # ((stage, seconds), ...)
+
+    @property
+    def ok(self) -> bool:
+        return self.fit is not None
+
+
+class _LRU:
+    def __init__(self, size: int):
+        self.size, self.d, self.lock = size, OrderedDict(), threading.Lock()
+
+    def get(self, key, make):
+        with self.lock:
+            if key in self.d:
+                self.d.move_to_end(key)
+                return self.d[key]
+        val = make()
+        with self.lock:
+            self.d[key] = val
+            while len(self.d) > self.size:
+                self.d.popitem(last=False)
+        return val
+
+
+class ReferenceCache:
+    """MMG reference runs of the standard manoeuvres, shared by every session (ship-only input)."""
+
+    def __init__(self, ship: Ship):
+        self.ship, self._lru = ship, _LRU(32)
+
+    def get(self, key: str, dt: float) -> Track:
+        _, man = STANDARD[key]
+        return self._lru.get((key, dt), lambda: simulate(self.ship, man, dt=dt, name=f"{key} (MMG)").track)
+
+
+def preview_dt(ship: Ship) -> float:
+    return PREVIEW_DT / math.sqrt(ship.scale)
+
+
+def _decimate(df: pd.DataFrame, n: int = 900) -> pd.DataFrame:
+    step = max(1, int(math.ceil(len(df) / n)))
+    return df.iloc[::step] if step > 1 else df
+
+
+class Pipeline:
+    """Per-session recompute with memoised stages (see module docstring)."""
+
+    def __init__(self, ship: Ship, references: ReferenceCache | None = None):
+        self.ship = ship
+        self.references = references or ReferenceCache(ship)
+        self._data = _LRU(6)
+        self._fits = _LRU(24)
+        self._pred = _LRU(8)
+        self._kin = _LRU(16)
+
+    # -- stages ------------------------------------------------------------------------------
+    def regression(self, sel: list[Track], s: Settings) -> tuple[tuple, pd.DataFrame]:
+        """(key, regression data); the cache entry keeps the tracks alive, so their ids stay unique."""
+        key = (tuple((t.name, id(t)) for t in sel), float(s.h), s.filter, s.known)
+        fs = FitSettings(h=s.h, filter=s.filter, known=s.known)
+        _, df = self._data.get(key, lambda: (tuple(sel), regression_data(sel, self.ship, fs)))
+        return key, df
+
+    def fit_settings(self, s: Settings, n_terms: dict) -> FitSettings:
+        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=float(s.ridge), xg=s.xg,
+                    solver=s.solver, rcond=s.rcond_for("X"))
+        if s.truncation == "rank" and s.solver == "svd":
+            rk = dict(s.rank)
+            base["rank"] = tuple((eq, int(min(max(0, rk.get(eq, n_terms[eq])), n_terms[eq])))
+                                 for eq in EQS if n_terms[eq] > 0)
+        return FitSettings(**base)
+
+    def fit(self, sel: list[Track], s: Settings, data_key: tuple, data: pd.DataFrame):
+        """(key, FitResult) for the enabled terms and numerics on the cached regression data."""
+        terms = TermSet.from_names(list(s.terms), name=s.preset) if s.terms else None
+        if terms is None:
+            raise InputError("the coefficient set is empty: switch on at least one coefficient")
+        n_terms = {eq: len(terms.by_equation(eq)) for eq in EQS}
+        fs = self.fit_settings(s, n_terms)
+        key = (data_key, s.terms, s.preset, fs, s.log_rcond if s.truncation == "threshold" else ())
+
+        def make():
+            res = fit(sel, self.ship, terms, fs, data=data)
+            if s.truncation != "threshold" or s.solver != "svd":
+                return res
+            # Engine limitation: FitSettings has one relative threshold for all equations.  A
+            # different threshold per equation is applied as the equivalent rank (the singular
+            # values do not depend on the truncation), refitting only if some rank changes.
+            ranks = []
+            for e in res.equations:
+                if not e.singular_values:
+                    continue
+                thr = s.rcond_for(e.equation) * e.singular_values[0]
+                k = int(sum(1 for v in e.singular_values if v > thr))
+                if k != e.rank:
+                    ranks.append((e.equation, k))
+            return fit(sel, self.ship, terms, replace(fs, rank=tuple(ranks)), data=data) if ranks else res
+        return key, self._fits.get(key, make)
+
+    def reference(self, s: Settings, tracks: dict) -> tuple[Track, str]:
+        kind, _, name = s.manoeuvre.partition(":")
+        if kind == "std":
+            if name not in STANDARD:
+                raise InputError(f"unknown standard manoeuvre '{name}'")
+            if self.ship.hull is None:
+                raise InputError(f"ship '{self.ship.name}' has no reference MMG model: predict a loaded track")
+            return self.references.get(name, preview_dt(self.ship)), f"{STANDARD[name][0]} — MMG reference"
+        if name not in tracks:
+            raise InputError(f"track '{name}' is not loaded")
+        return tracks[name], f"track '{name}'"
+
+    def predict(self, s: Settings, fit_key: tuple, result, tracks: dict):
+        kind, _, name = s.manoeuvre.partition(":")
+        dt = preview_dt(self.ship)
+
+        def make():
+            model = FittedModel.from_fit(result, self.ship)
+            if kind == "std":
+                return simulate(self.ship, STANDARD[name][1], model=model, dt=dt, name=f"{name} (fitted)")
+            tr = tracks[name]
+            sched, (u0, v0, r0) = replay_schedule(tr)
+            d0 = tr.data.iloc[0]
+            init = (float(d0[C.X]), float(d0[C.Y]), float(d0[C.PSI]), u0, v0, r0)
+            return simulate(self.ship, sched, model=model, initial=init, dt=dt, name=f"{name} (fitted)")
+        return self._pred.get((fit_key, s.manoeuvre), make)
+
+    def kinematics(self, track: Track, h: float) -> pd.DataFrame:
+        """A track with u, v, r (for plotting a loaded track that lacks them)."""
+        if all(c in track.data.columns for c in (C.U, C.V, C.R)):
+            return track.data
+        return self._kin.get((id(track), h), lambda: track_kinematics(track, h))
+
+    def forces(self, s: Settings, result, data: pd.DataFrame, prediction) -> tuple[dict, str]:
+        coeffs = dict(result.coefficients)
+        target = s.forces_on
+        if not target:
+            mk, _, mname = s.manoeuvre.partition(":")
+            target = mname if mname in s.tracks else (s.tracks[0] if s.tracks else PREDICTION)
+        if target == PREDICTION or target not in s.tracks:
+            if prediction is None:
+                raise InputError("no prediction to decompose")
+            kin = _decimate(prediction.track.data).reset_index(drop=True)
+            known = {"X": (kin[C.X_P] + kin[C.X_R]).to_numpy(), "Y": kin[C.Y_R].to_numpy(),
+                     "N": kin[C.N_R].to_numpy()}
+            return decompose(coeffs, kin, self.ship, xg=s.xg, known=known), "predicted manoeuvre (fitted set)"
+        idx = s.tracks.index(target)
+        rows = _decimate(data[data["track"] == idx]).reset_index(drop=True)
+        return decompose(coeffs, rows, self.ship, xg=s.xg), f"fitted data of track '{target}'"
+
+    # -- all ---------------------------------------------------------------------------------
+    def run(self, s: Settings, tracks: dict) -> Results:
+        timings, errors, notes = [], [], []
+        out = dict(settings=s)
+        t0 = time.perf_counter()
+
+        def lap(stage):
+            nonlocal t0
+            t1 = time.perf_counter()
+            timings.append((stage, t1 - t0))
+            t0 = t1
+
+        sel = [tracks[n] for n in s.tracks if n in tracks]
+        result = data = None
+        try:
+            if not sel:
+                raise InputError("no track selected: tick at least one track to merge into the fit")
+            data_key, data = self.regression(sel, s)
+            lap("regression data")
+            fit_key, result = self.fit(sel, s, data_key, data)
+            lap("fit")
+            out.update(fit=result, data=data,
+                       thresholds=tuple((e.equation, e.threshold) for e in result.equations))
+            if s.truncation == "threshold" and s.solver == "svd":
+                out["thresholds"] = tuple((e.equation, s.rcond_for(e.equation) * e.singular_values[0])
+                                          for e in result.equations if e.singular_values)
+        except InputError as e:
+            errors.append(("fit", str(e)))
+        try:
+            ref, label = self.reference(s, tracks)
+            out.update(reference=ref, reference_label=label)
+            lap("reference")
+            out["metrics_ref"] = _metrics(ref, self.ship)
+        except InputError as e:
+            errors.append(("reference", str(e)))
+        pred = None
+        if result is not None:
+            try:
+                pred = self.predict(s, fit_key, result, tracks)
+                out["prediction"] = pred
+                lap("prediction")
+                if pred.diverged:
+                    notes.append(f"prediction {pred.reason}")
+                out["metrics_pred"] = _metrics(pred.track, self.ship)
+            except InputError as e:
+                errors.append(("prediction", str(e)))
+            try:
+                f, lbl = self.forces(s, result, data, pred)
+                out.update(forces=f, forces_label=lbl)
+                lap("forces")
+            except InputError as e:
+                errors.append(("forces", str(e)))
+        return Results(**out, errors=tuple(errors), notes=tuple(notes), timings=tuple(timings))
+
+
+def _metrics(track: Track, ship: Ship) -> dict | None:
+    try:
+        return track_metrics(track, ship.L, ship.approach_speed)
+    except (InputError, ValueError, IndexError, ZeroDivisionError) as e:   # short or diverged runs
+        return {"manoeuvre": "none", "notes": [f"figures not available: {e}"]}
