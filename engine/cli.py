@@ -26,9 +26,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INPUT)
 
 
-def _add_manoeuvre_args(p):
+def _add_manoeuvre_args(p, required=True):
     p.add_argument("--ship", default="kvlcc2", help="ship preset name or TOML path (default kvlcc2)")
-    p.add_argument("--manoeuvre", required=True, choices=("turning", "zigzag", "acceleration"))
+    p.add_argument("--manoeuvre", required=required, choices=("turning", "zigzag", "acceleration"))
     p.add_argument("--rudder", type=float, default=None, metavar="DEG",
                    help="rudder angle in deg (turning default 35, zigzag default 10)")
     p.add_argument("--heading", type=float, default=None, metavar="DEG",
@@ -206,7 +206,13 @@ def cmd_fit(args):
     _check_out(out, args.force)
     if args.csv:
         _check_out(args.csv, args.force)
-    result = fit(tracks, ship, ts, settings, fixed=fixed)
+    weights = None
+    if args.weights:
+        try:
+            weights = [float(w) for w in args.weights.split(",")]
+        except ValueError:
+            raise InputError(f"--weights must be numbers separated by commas, got '{args.weights}'") from None
+    result = fit(tracks, ship, ts, settings, fixed=fixed, weights=weights)
     save_fit(result, out, overwrite=args.force)
     if args.csv:
         Path(args.csv).write_text(to_csv(result), encoding="utf-8")
@@ -224,8 +230,22 @@ def cmd_predict(args):
     _check_rudder_arg(args)
     result = load_fit(args.coeffs)
     ship = load_ship(args.ship)
-    res = predict(result, ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
-                  dt=args.dt, method=args.method, name=Path(args.out).stem)
+    if args.replay:
+        from .model import replay_schedule
+
+        if args.manoeuvre:
+            raise InputError("give either --manoeuvre or --replay, not both")
+        track = _load_tracks([args.replay], args.format)[0]
+        sched, init = replay_schedule(track)
+        d0 = track.data
+        pose = (float(d0["x_m"].iloc[0]), float(d0["y_m"].iloc[0]), float(d0["psi_rad"].iloc[0]))
+        res = predict(result, ship, sched, duration=args.duration, dt=args.dt, method=args.method,
+                      name=Path(args.out).stem, initial=pose + tuple(init), speed=args.speed)
+    else:
+        if not args.manoeuvre:
+            raise InputError("give --manoeuvre turning|zigzag|acceleration or --replay TRACK.csv")
+        res = predict(result, ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
+                      dt=args.dt, method=args.method, name=Path(args.out).stem)
     _write_sim(res, args.out, args.force)
     print(f"wrote {args.out}: {len(res.track)} rows, {res.track.data['t_s'].iloc[-1]:.1f} s")
     if res.diverged:
@@ -244,13 +264,13 @@ def cmd_dashboard(args):
 def build_parser():
     p = _Parser(prog="shipid", description="Hydrodynamic coefficients from ship tracks (MMG, SVD).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    fmt_help = "track file format (default auto: shipid CSV, or SIMMAN 2008 HSVA/MARIN files)"
+    fmts = ("auto", "shipid", "simman-hsva", "simman-marin")
 
     s = sub.add_parser("simulate", help="simulate a manoeuvre with the ship's MMG model")
     _add_manoeuvre_args(s)
     s.set_defaults(func=cmd_simulate)
 
-    fmt_help = "track file format (default auto: shipid CSV, or SIMMAN 2008 HSVA/MARIN files)"
-    fmts = ("auto", "shipid", "simman-hsva", "simman-marin")
     m = sub.add_parser("metrics", help="IMO manoeuvre characteristics of a track")
     m.add_argument("file", metavar="FILE.csv")
     m.add_argument("--ship", default="kvlcc2")
@@ -280,6 +300,7 @@ def build_parser():
     f.add_argument("--known", choices=("auto", "model", "thrust", "columns"), default="auto")
     f.add_argument("--fix", metavar="COEFFS.json", help="sequential fit: fix coefficients of an earlier fit")
     f.add_argument("--fix-names", metavar="NAME,...", help="with --fix: only these coefficients")
+    f.add_argument("--weights", metavar="W,W,...", help="row weight per track (default all 1)")
     f.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
     f.add_argument("--out", required=True, metavar="COEFFS.json")
     f.add_argument("--csv", metavar="COEFFS.csv", help="also export a CSV table")
@@ -288,7 +309,9 @@ def build_parser():
 
     pr = sub.add_parser("predict", help="simulate a manoeuvre with a fitted coefficient set")
     pr.add_argument("coeffs", metavar="COEFFS.json")
-    _add_manoeuvre_args(pr)
+    _add_manoeuvre_args(pr, required=False)
+    pr.add_argument("--replay", metavar="TRACK.csv", help="replay this track's rudder and rps (instead of --manoeuvre)")
+    pr.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
     pr.set_defaults(func=cmd_predict)
 
     d = sub.add_parser("dashboard", help="start the browser dashboard")

@@ -233,3 +233,40 @@ def test_cli_fit_predict_and_divergence_exit_3(cli, tmp_path):
     assert "diverged" in meta["extra"]
     r = cli("fit", S / "acceleration.csv", "--set", "Xudot,Xqq", "--out", tmp_path / "bad.json")
     assert r.returncode == 2 and "Xqq" in r.stderr
+
+
+def test_force_decomposition_balances_the_equations(ship, tracks, merged):
+    """Per-coefficient contributions on the fitted data: their sum is the hull force, and hull +
+    known forces reproduce the inertial side to the residual RMS the fit reports."""
+    from engine.decompose import contribution_rms, decompose
+
+    data = regression_data([tracks[n] for n in FOUR], ship, FitSettings(h=1.0))
+    parts = decompose(merged.coefficient_dict, data, ship, xg=True)
+    for eq in "XYN":
+        df = parts[eq]
+        names = merged.equation(eq).names
+        np.testing.assert_allclose(df[list(names)].sum(axis=1), df["hull_total"], rtol=1e-12)
+        resid = df["rigid_body"] - df["hull_total"] - df["known"]
+        assert np.sqrt(np.mean(resid ** 2)) == pytest.approx(merged.equation(eq).residual_rms, rel=1e-9)
+    rms = contribution_rms(parts)
+    assert rms["Xuu"] > rms["Xuuu"]   # resistance dominates the cubic correction
+
+
+def test_replay_of_a_track_with_the_fitted_set(ship, tracks, merged):
+    """Replay the reference 20/20 port zig-zag's rudder and rps (open loop) from its initial state."""
+    from engine.model import FittedModel, replay_schedule
+
+    tr = tracks["zigzag_20_20_port"]
+    sched, init = replay_schedule(tr)
+    assert init == pytest.approx((ship.approach_speed, 0.0, 0.0))
+    res = simulate(ship, sched, model=FittedModel.from_fit(merged, ship), initial=(0.0, 0.0, 0.0) + init)
+    assert not res.diverged
+    assert res.track.data[C.T].iloc[-1] == pytest.approx(tr.data[C.T].iloc[-1], abs=1.0)
+    # until the first reversal the open-loop replay and the closed-loop prediction get the same
+    # rudder (the replay's linear between the 1 s samples): their headings must agree closely
+    closed = predict(merged, ship, ZigZag(20, first="port")).track
+    t_rev = min(tr.meta.get("reversal_times_s")[0], closed.meta.get("reversal_times_s")[0])
+    d = res.track.data
+    m = d[C.T].to_numpy() <= t_rev
+    err = np.degrees(np.interp(d[C.T].to_numpy()[m], closed.data[C.T], closed.data[C.PSI]) - d[C.PSI].to_numpy()[m])
+    assert np.max(np.abs(err)) < 0.02

@@ -1,0 +1,289 @@
+"""Plan view in the viser 3-D scene: north up, metres, camera high above with a narrow field of view.
+
+Scene mapping: scene X = east = track y_m, scene Y = north = track x_m, scene Z up (right-handed
+east-north-up).  A heading psi (clockwise from north, seen from above) is a rotation by -psi about
+scene Z.  Geometry helpers are pure functions (tested without a browser).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from engine import columns as C
+
+REF_RGB = (29, 53, 87)
+PRED_RGB = (232, 89, 12)
+REF_FILL = (120, 160, 210)
+PRED_FILL = (250, 170, 120)
+FOV = math.radians(22.0)
+Z_GRID, Z_CONTOUR, Z_TRACK, Z_MARKER = 0.0, 1.0, 2.0, 3.0
+
+
+# ---------------------------------------------------------------------------------- geometry
+
+def hull_outline(L: float, B: float) -> np.ndarray:
+    """Ship outline in body axes (x forward, y starboard), midship at the origin, pointed bow.
+    Convex polygon, counter-clockwise seen from above with x up / y right."""
+    h = 0.5 * B
+    half = [(-0.5 * L, 0.80 * h), (-0.44 * L, h), (0.22 * L, h), (0.36 * L, 0.86 * h),
+            (0.45 * L, 0.52 * h), (0.5 * L, 0.0)]
+    port = [(x, -y) for x, y in reversed(half[:-1])]
+    return np.array(half + port, float)
+
+
+def body_to_scene(outline: np.ndarray, x: float, y: float, psi: float) -> np.ndarray:
+    """Outline (K, 2) in body axes -> (K, 2) scene (east, north) at earth position x (north), y (east)."""
+    c, s = math.cos(psi), math.sin(psi)
+    xb, yb = outline[:, 0], outline[:, 1]
+    north = x + xb * c - yb * s
+    east = y + xb * s + yb * c
+    return np.column_stack([east, north])
+
+
+def heading_wxyz(psi: float) -> tuple:
+    """Quaternion (w, x, y, z) rotating the north-pointing body outline to heading psi."""
+    return (math.cos(-psi / 2), 0.0, 0.0, math.sin(-psi / 2))
+
+
+def sample_state(df, t: float) -> tuple[float, float, float] | None:
+    """(x, y, psi) of a track at time t (linear interpolation; None outside the track)."""
+    if df is None or len(df) == 0:
+        return None
+    tt = df[C.T].to_numpy()
+    if t < tt[0] - 1e-9 or t > tt[-1] + 1e-9:
+        return None
+    psi = np.unwrap(df[C.PSI].to_numpy())
+    return (float(np.interp(t, tt, df[C.X].to_numpy())), float(np.interp(t, tt, df[C.Y].to_numpy())),
+            float(np.interp(t, tt, psi)))
+
+
+def contour_polygons(df, L: float, B: float, interval: float) -> list[np.ndarray]:
+    """Ship outlines (scene east/north) every `interval` seconds along a track, from its start."""
+    if df is None or len(df) < 2 or not interval or interval <= 0:
+        return []
+    outline = hull_outline(L, B)
+    t = df[C.T].to_numpy()
+    out = []
+    for tq in np.arange(t[0], t[-1] + 1e-9, float(interval))[:400]:
+        st = sample_state(df, float(tq))
+        if st is not None:
+            out.append(body_to_scene(outline, *st))
+    return out
+
+
+def polygons_mesh(polys: list[np.ndarray], z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fan triangulation of convex polygons -> (vertices (V, 3), faces (F, 3))."""
+    verts, faces = [], []
+    base = 0
+    for p in polys:
+        k = len(p)
+        cen = p.mean(axis=0)
+        verts.append(np.vstack([cen, p]))
+        for i in range(k):
+            faces.append((base, base + 1 + i, base + 1 + (i + 1) % k))
+        base += k + 1
+    if not verts:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint32)
+    v = np.vstack(verts)
+    return (np.column_stack([v, np.full(len(v), z)]).astype(np.float32), np.asarray(faces, np.uint32))
+
+
+def polygons_segments(polys: list[np.ndarray], z: float) -> np.ndarray:
+    segs = []
+    for p in polys:
+        q = np.roll(p, -1, axis=0)
+        segs.append(np.stack([np.column_stack([p, np.full(len(p), z)]), np.column_stack([q, np.full(len(q), z)])], 1))
+    return np.concatenate(segs).astype(np.float32) if segs else np.zeros((0, 2, 3), np.float32)
+
+
+def track_segments(df, z: float, max_points: int = 3000) -> np.ndarray:
+    step = max(1, int(math.ceil(len(df) / max_points)))
+    e = df[C.Y].to_numpy()[::step]
+    n = df[C.X].to_numpy()[::step]
+    if len(df) and step > 1:
+        e, n = np.append(e, df[C.Y].iloc[-1]), np.append(n, df[C.X].iloc[-1])
+    p = np.column_stack([e, n, np.full(len(e), z)])
+    return np.stack([p[:-1], p[1:]], axis=1).astype(np.float32)
+
+
+def nice_step(span: float, target: int = 8) -> float:
+    raw = max(span, 1e-9) / target
+    mag = 10 ** math.floor(math.log10(raw))
+    for m in (1, 2, 5, 10):
+        if m * mag >= raw:
+            return m * mag
+    return 10 * mag
+
+
+def bounds(dfs, cap_df=None) -> tuple[float, float, float, float]:
+    """(east_min, east_max, north_min, north_max) of the tracks; a diverging prediction (cap_df) is
+    clipped to three times the reference extent so the view stays on the reference."""
+    es, ns = [], []
+    for df in dfs:
+        if df is not None and len(df):
+            es += [df[C.Y].min(), df[C.Y].max()]
+            ns += [df[C.X].min(), df[C.X].max()]
+    if not es:
+        return (-500.0, 500.0, -500.0, 500.0)
+    b = [min(es), max(es), min(ns), max(ns)]
+    if cap_df is not None and len(cap_df):
+        span = max(b[1] - b[0], b[3] - b[2], 100.0)
+        ce, cn = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
+        e = np.clip(cap_df[C.Y].to_numpy(), ce - 1.5 * span, ce + 1.5 * span)
+        n = np.clip(cap_df[C.X].to_numpy(), cn - 1.5 * span, cn + 1.5 * span)
+        b = [min(b[0], e.min()), max(b[1], e.max()), min(b[2], n.min()), max(b[3], n.max())]
+    return tuple(float(v) for v in b)
+
+
+# ---------------------------------------------------------------------------------- the view
+
+class PlanView:
+    """The plan view of one session, drawn with its own scene API (client.scene, or server.scene in tests)."""
+
+    def __init__(self, scene, ship, prefix: str = "/plan"):
+        self.scene, self.ship, self.p = scene, ship, prefix.rstrip("/")
+        self.L, self.B = ship.L, ship.particulars.B
+        self.ref_df = self.pred_df = None
+        self.box = (-500.0, 500.0, -500.0, 500.0)
+        self.contours = ([], [])
+        self.markers = {}
+        self.time_label = None
+        self._grid_key = None
+        outline = hull_outline(self.L, self.B)
+        # marker outline in scene axes at psi = 0 (body x forward -> north = scene Y)
+        self._marker_poly = np.column_stack([outline[:, 1], outline[:, 0]])
+        try:
+            scene.set_up_direction("+z")
+        except Exception:                                    # pragma: no cover - older viser
+            pass
+
+    # -- drawing -------------------------------------------------------------------------
+    def update(self, ref_df, pred_df, interval: float, ref_name: str, pred_name: str, stop_note: str = ""):
+        """Redraw tracks, contours, grid and legend."""
+        self.ref_df, self.pred_df = ref_df, pred_df
+        sc, p = self.scene, self.p
+        self.box = bounds([ref_df], cap_df=pred_df)
+        self._draw_grid()
+        for df, key, rgb, fill in ((ref_df, "ref", REF_RGB, REF_FILL), (pred_df, "pred", PRED_RGB, PRED_FILL)):
+            if df is None or len(df) < 2:
+                for n in ("track", "contours", "outlines"):
+                    sc.add_line_segments(f"{p}/{key}/{n}", np.zeros((1, 2, 3), np.float32), rgb, visible=False)
+                continue
+            sc.add_line_segments(f"{p}/{key}/track", track_segments(df, Z_TRACK), rgb, thickness=2.5 if key == "ref" else 2.2,
+                                 thickness_units="screen")
+        self.set_interval(interval)
+        self._draw_legend(ref_name, pred_name, interval, stop_note)
+
+    def set_interval(self, interval: float):
+        sc, p = self.scene, self.p
+        polys = []
+        for df, key, rgb, fill in ((self.ref_df, "ref", REF_RGB, REF_FILL), (self.pred_df, "pred", PRED_RGB, PRED_FILL)):
+            cp = contour_polygons(df, self.L, self.B, interval)
+            polys.append(cp)
+            if not cp:
+                sc.add_line_segments(f"{p}/{key}/outlines", np.zeros((1, 2, 3), np.float32), rgb, visible=False)
+                continue
+            v, f = polygons_mesh(cp, Z_CONTOUR)
+            sc.add_mesh_simple(f"{p}/{key}/contours", v, f, color=fill, opacity=0.55, side="double",
+                               cast_shadow=False, receive_shadow=False, material="toon3")
+            sc.add_line_segments(f"{p}/{key}/outlines", polygons_segments(cp, Z_CONTOUR + 0.2), rgb,
+                                 thickness=1.2, thickness_units="screen")
+        self.contours = tuple(polys)
+
+    def set_time(self, t: float):
+        """Move the ship markers of both tracks to time t (hidden where a track has no data)."""
+        sc, p = self.scene, self.p
+        for df, key, rgb in ((self.ref_df, "ref", REF_RGB), (self.pred_df, "pred", PRED_RGB)):
+            st = sample_state(df, t)
+            h = self.markers.get(key)
+            if h is None:
+                v, f = polygons_mesh([self._marker_poly], 0.0)
+                h = sc.add_mesh_simple(f"{p}/{key}/marker", v, f, color=rgb, side="double", cast_shadow=False,
+                                       receive_shadow=False, material="toon3")
+                self.markers[key] = h
+            if st is None:
+                h.visible = False
+                continue
+            x, y, psi = st
+            h.position = (y, x, Z_MARKER)
+            h.wxyz = heading_wxyz(psi)
+            h.visible = True
+        e0, e1, n0, n1 = self.box
+        span = max(e1 - e0, n1 - n0)
+        self.time_label = sc.add_label(f"{p}/legend/time", f"t = {t:.0f} s", position=(e0, n1 + 0.17 * span, 4.0),
+                                       anchor="bottom-left", font_screen_scale=1.1)
+
+    def _draw_grid(self):
+        e0, e1, n0, n1 = self.box
+        span = max(e1 - e0, n1 - n0, 200.0)
+        step = nice_step(span, 8)
+        pad = 0.25 * span
+        ge0, ge1 = math.floor((e0 - pad) / step) * step, math.ceil((e1 + pad) / step) * step
+        gn0, gn1 = math.floor((n0 - pad) / step) * step, math.ceil((n1 + pad) / step) * step
+        key = (ge0, ge1, gn0, gn1, step)
+        if key == self._grid_key:
+            return
+        self._grid_key = key
+        sc, p = self.scene, self.p
+        w, h = ge1 - ge0, gn1 - gn0
+        sc.add_grid(f"{p}/grid", width=w, height=h, plane="xy", cell_size=step / 5, section_size=step,
+                    cell_color=(226, 230, 234), section_color=(170, 178, 186), cell_thickness=0.8,
+                    section_thickness=1.2, position=((ge0 + ge1) / 2, (gn0 + gn1) / 2, Z_GRID),
+                    fade_distance=1e9, fade_strength=0.0, shadow_opacity=0.0)
+        # coordinate labels on the lower and left edges of the grid
+        sc.add_frame(f"{p}/axes", show_axes=False)
+        i = 0
+        for e in np.arange(ge0, ge1 + 1e-6, step):
+            sc.add_label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, gn0, 0.5), anchor="top-center", font_screen_scale=0.8)
+            i += 1
+        j = 0
+        for n in np.arange(gn0, gn1 + 1e-6, step):
+            sc.add_label(f"{p}/axes/n{j}", f"{n:.0f}", position=(ge0, n, 0.5), anchor="center-right", font_screen_scale=0.8)
+            j += 1
+        sc.add_label(f"{p}/axes/etitle", "y, east (m) →", position=((ge0 + ge1) / 2, gn0 - 0.045 * h, 0.5),
+                     anchor="top-center", font_screen_scale=0.9)
+        sc.add_label(f"{p}/axes/ntitle", "x, north (m) ↑", position=(ge0, gn1, 0.5), anchor="bottom-left",
+                     font_screen_scale=0.9)
+        self.grid_box = (ge0, ge1, gn0, gn1)
+
+    def _draw_legend(self, ref_name: str, pred_name: str, interval: float, stop_note: str):
+        sc, p = self.scene, self.p
+        e0, e1, n0, n1 = self.box
+        span = max(e1 - e0, n1 - n0, 200.0)
+        x0, y0, dx, dy = e0, n1 + 0.12 * span, 0.08 * span, 0.045 * span
+        for i, (name, rgb) in enumerate(((ref_name, REF_RGB), (pred_name, PRED_RGB))):
+            y = y0 - i * dy
+            seg = np.array([[[x0, y, 4.0], [x0 + dx, y, 4.0]]], np.float32)
+            sc.add_line_segments(f"{p}/legend/line{i}", seg, rgb, thickness=4, thickness_units="screen")
+            sc.add_label(f"{p}/legend/text{i}", name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
+                         font_screen_scale=0.95)
+        note = f"ship contours every {interval:g} s · L = {self.L:g} m, B = {self.B:g} m"
+        sc.add_label(f"{p}/legend/note", note, position=(x0, y0 - 2 * dy, 4.0), anchor="center-left",
+                     font_screen_scale=0.8)
+        stop = sc.add_label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - 2.8 * dy, 4.0),
+                            anchor="center-left", font_screen_scale=0.9)
+        stop.visible = bool(stop_note)
+
+    # -- camera --------------------------------------------------------------------------
+    def camera_pose(self, aspect: float = 1.6) -> dict:
+        e0, e1, n0, n1 = self.box
+        span_e, span_n = (e1 - e0) * 1.5 + 1.0, (n1 - n0) * 1.75 + 1.0
+        tan = math.tan(FOV / 2)
+        H = max(span_n / 2 / tan, span_e / 2 / (tan * max(aspect, 0.2)), 500.0)
+        ce, cn = (e0 + e1) / 2, (n0 + n1) / 2 + 0.1 * (n1 - n0)
+        return dict(position=(ce, cn - 1e-3 * H, H), look_at=(ce, cn, 0.0), fov=FOV, near=0.2 * H, far=5.0 * H)
+
+    def fit_camera(self, camera) -> None:
+        try:
+            aspect = float(camera.aspect)
+        except Exception:
+            aspect = 1.6
+        pose = self.camera_pose(aspect)
+        camera.max_orbit_distance = max(float(camera.max_orbit_distance), 20 * pose["position"][2])
+        camera.far = pose["far"]
+        camera.near = pose["near"]
+        camera.fov = pose["fov"]
+        camera.up_direction = (0.0, 0.0, 1.0)
+        camera.look_at = pose["look_at"]
+        camera.position = pose["position"]
