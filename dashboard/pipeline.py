@@ -157,6 +157,8 @@ class Pipeline:
         self._fits = _LRU(24)
         self._pred = _LRU(8)
         self._kin = _LRU(16)
+        self._metrics = _LRU(16)
+        self._forces = _LRU(8)
 
     # -- stages ------------------------------------------------------------------------------
     def regression(self, sel: list[Track], s: Settings) -> tuple[tuple, pd.DataFrame]:
@@ -235,12 +237,22 @@ class Pipeline:
             return track.data
         return self._kin.get((id(track), h), lambda: track_kinematics(track, h))
 
-    def forces(self, s: Settings, result, data: pd.DataFrame, prediction) -> tuple[dict, str]:
-        coeffs = dict(result.coefficients)
+    def metrics(self, track: Track) -> dict | None:
+        return self._metrics.get(id(track), lambda: (track, _metrics(track, self.ship)))[1]
+
+    def forces(self, s: Settings, fit_key: tuple, result, data: pd.DataFrame, prediction) -> tuple[dict, str]:
         target = s.forces_on
         if not target:
             mk, _, mname = s.manoeuvre.partition(":")
             target = mname if mname in s.tracks else (s.tracks[0] if s.tracks else PREDICTION)
+        if target == PREDICTION or target not in s.tracks:
+            key = (fit_key, PREDICTION, s.manoeuvre)
+        else:
+            key = (fit_key, target)
+        return self._forces.get(key, lambda: self._forces_on(s, target, result, data, prediction))
+
+    def _forces_on(self, s: Settings, target: str, result, data: pd.DataFrame, prediction) -> tuple[dict, str]:
+        coeffs = dict(result.coefficients)
         if target == PREDICTION or target not in s.tracks:
             if prediction is None:
                 raise InputError("no prediction to decompose")
@@ -284,7 +296,7 @@ class Pipeline:
             ref, label = self.reference(s, tracks)
             out.update(reference=ref, reference_label=label)
             lap("reference")
-            out["metrics_ref"] = _metrics(ref, self.ship)
+            out["metrics_ref"] = self.metrics(ref)
         except InputError as e:
             errors.append(("reference", str(e)))
         pred = None
@@ -295,11 +307,11 @@ class Pipeline:
                 lap("prediction")
                 if pred.diverged:
                     notes.append(f"prediction {pred.reason}")
-                out["metrics_pred"] = _metrics(pred.track, self.ship)
+                out["metrics_pred"] = self.metrics(pred.track)
             except InputError as e:
                 errors.append(("prediction", str(e)))
             try:
-                f, lbl = self.forces(s, result, data, pred)
+                f, lbl = self.forces(s, fit_key, result, data, pred)
                 out.update(forces=f, forces_label=lbl)
                 lap("forces")
             except InputError as e:

@@ -1,0 +1,314 @@
+"""The control panel of one session (left dock): data, model, numerics, plan view, export.
+
+Every callback only changes the session's settings (``session.set``), which schedules a debounced
+recompute; callbacks never compute themselves and never let an exception escape (``_safe``).
+"""
+from __future__ import annotations
+
+import functools
+import math
+import threading
+import traceback
+
+from engine.identify import KNOWN_MODES
+from engine.terms import display_name, parse_term, preset, preset_names, si_unit
+
+from .pipeline import EQS, PREDICTION
+
+FILTERS = ("none", "ma:3", "ma:5", "ma:9", "savgol:7,3", "savgol:11,3", "savgol:21,3", "savgol:41,3")
+SOLVERS = {"SVD (truncated)": "svd", "least squares (numpy lstsq)": "lstsq"}
+TRUNCATIONS = {"relative threshold": "threshold", "rank": "rank"}
+EQ_NAMES = {"X": "X — surge force", "Y": "Y — sway force", "N": "N — yaw moment"}
+
+
+class _Quiet(threading.local):
+    """Suppress our own callbacks while the program (not the user) sets a handle's value.
+
+    Assigning ``handle.value`` fires ``on_update`` synchronously in the assigning thread, so a
+    thread-local flag silences exactly those calls and never a user's event on another thread."""
+    depth = 0
+
+    def __enter__(self):
+        self.depth += 1
+
+    def __exit__(self, *a):
+        self.depth -= 1
+
+    @property
+    def on(self):
+        return self.depth > 0
+
+
+class Controls:
+    def __init__(self, session, gui):
+        self.s, self.gui = session, gui
+        self.quiet = _Quiet()
+        self.track_boxes = {}
+        self.coef_boxes = {}
+        self.eq_folders = {}
+        st = session.settings
+        ship = session.ship
+
+        gui.add_html(
+            f"<div style='padding:2px 10px 0 10px'><div style='font-size:16px;font-weight:650'>shipid "
+            f"<span style='font-weight:400;color:#555'>· coefficient identification</span></div>"
+            f"<div style='font-size:11.5px;color:#555'>{ship.name}: L = {ship.L:g} m, B = "
+            f"{ship.particulars.B:g} m, U = {ship.approach_speed:.3f} m/s, scale 1:{ship.scale:g}</div></div>")
+        self.status = gui.add_html(self._status_html("starting…", "#868e96"))
+        self.busy = gui.add_progress_bar(100.0, animated=True, visible=False, color="orange")
+
+        with gui.add_folder("Plan view", expand_by_default=True):
+            gui.add_html(
+                "<div style='font-size:11px;padding:0 10px 4px 10px'>"
+                "<span style='color:#1d3557;font-weight:700'>━━</span> reference &nbsp; "
+                "<span style='color:#e8590c;font-weight:700'>╍╍</span> prediction (fitted set)</div>")
+            self.time = gui.add_slider("Time (s)", min=0.0, max=1000.0, step=1.0, initial_value=0.0,
+                                       hint="moves the ship markers along both tracks")
+            self.interval = gui.add_slider("Contours (s)", min=10.0, max=300.0, step=10.0,
+                                           initial_value=float(session.view["interval"]),
+                                           hint="a ship contour every N seconds along both tracks")
+            self.fit_view = gui.add_button("Fit view to tracks")
+        self.time.on_update(self._safe(lambda e: self.s.set_time(float(self.time.value))))
+        self.interval.on_update(self._safe(lambda e: self.s.set_interval(float(self.interval.value))))
+        self.fit_view.on_click(self._safe(lambda e: self.s.fit_camera()))
+
+        tabs = gui.add_tab_group()
+        self.tab_data = tabs.add_tab("Data")
+        self.tab_model = tabs.add_tab("Model")
+        self.tab_num = tabs.add_tab("Numerics")
+        self.tab_export = tabs.add_tab("Export")
+
+        # ---- data
+        with self.tab_data:
+            gui.add_markdown("**Tracks merged into the fit**")
+            self.tracks_folder = gui.add_folder(None)
+            with self.tracks_folder:
+                for name in session.tracks:
+                    self._add_track_box(name)
+            self.upload = gui.add_upload_button("Upload track CSV", mime_type=".csv,text/csv",
+                                                hint="columns t_s, x_m, y_m, psi_deg, delta_deg, n_rps (DESIGN §3)")
+            self.upload.on_upload(self._safe(self._on_upload))
+            gui.add_markdown("**Manoeuvre to predict**")
+            self.man_options = session.manoeuvre_options()
+            inv = {v: k for k, v in self.man_options.items()}
+            self.manoeuvre = gui.add_dropdown("Predict", tuple(self.man_options),
+                                              initial_value=inv.get(st.manoeuvre, next(iter(self.man_options))),
+                                              hint="standard manoeuvres: reference = MMG model of the ship file; "
+                                                   "tracks: reference = the track, prediction replays its rudder/rps")
+            self.manoeuvre.on_update(self._safe(
+                lambda e: self.s.set(manoeuvre=self.man_options[self.manoeuvre.value], refit_camera=True)))
+
+        # ---- model
+        with self.tab_model:
+            self.preset = gui.add_dropdown("Preset", preset_names(), initial_value=st.preset,
+                                           hint="lar35: thesis low-aspect-ratio set (35); taylor3: 3rd-order Taylor; linear")
+            self.preset.on_update(self._safe(self._on_preset))
+            self.xg = gui.add_checkbox("x_G terms", st.xg,
+                                       hint="rigid-body terms with the CG at x_G forward of midship; off: origin at the CG "
+                                            "(x_G = 0, as in the thesis)")
+            self.xg.on_update(self._safe(lambda e: self.s.set(xg=bool(self.xg.value))))
+            self._build_coefficients(st.preset, st.terms)
+
+        # ---- numerics
+        with self.tab_num:
+            self.h = gui.add_number("h (s)", float(st.h), min=0.01, max=60.0, step=0.01,
+                                    hint="differentiation step of the Richardson scheme (thesis: 1 s full scale)")
+            self.h.on_update(self._safe(self._on_h))
+            self.filter = gui.add_dropdown("Filter", FILTERS, initial_value=st.filter if st.filter in FILTERS else "none",
+                                           hint="smoothing of x, y, ψ on the h-grid before differentiation "
+                                                "(ma: moving average, savgol: Savitzky–Golay window,order)")
+            self.filter.on_update(self._safe(lambda e: self.s.set(filter=self.filter.value)))
+            self.known = gui.add_dropdown("Known forces", KNOWN_MODES, initial_value=st.known,
+                                          hint="auto: X_N/Y_N/N_Nm columns if present, else propeller/rudder models")
+            self.known.on_update(self._safe(lambda e: self.s.set(known=self.known.value)))
+            inv_s = {v: k for k, v in SOLVERS.items()}
+            self.solver = gui.add_dropdown("Solver", tuple(SOLVERS), initial_value=inv_s[st.solver])
+            self.solver.on_update(self._safe(lambda e: self._on_solver()))
+            inv_t = {v: k for k, v in TRUNCATIONS.items()}
+            self.truncation = gui.add_dropdown("Truncation", tuple(TRUNCATIONS), initial_value=inv_t[st.truncation],
+                                               hint="discard singular values below a relative threshold, or keep a "
+                                                    "chosen number (rank) per equation")
+            self.truncation.on_update(self._safe(lambda e: self._on_solver()))
+            self.thr, self.rank = {}, {}
+            lr = dict(st.log_rcond)
+            for eq in EQS:
+                self.thr[eq] = gui.add_slider(f"log₁₀ thr. {eq}", min=-16.0, max=-0.5, step=0.5,
+                                              initial_value=float(lr.get(eq, -9.0)),
+                                              hint=f"equation {eq}: discard σ_i < 10^value · σ_max (column-scaled)")
+                self.thr[eq].on_update(self._safe(functools.partial(self._on_thr, eq)))
+            n = self._n_terms(st.terms)
+            rk = dict(st.rank)
+            for eq in EQS:
+                self.rank[eq] = gui.add_slider(f"rank {eq}", min=0, max=max(n[eq], 1), step=1,
+                                               initial_value=int(min(rk.get(eq, n[eq]), n[eq])),
+                                               hint=f"equation {eq}: number of singular values kept")
+                self.rank[eq].on_update(self._safe(functools.partial(self._on_rank, eq)))
+            self.ridge = gui.add_number("Ridge k", float(st.ridge), min=0.0, max=1.0, step=1e-6,
+                                        hint="Tikhonov factor on the column-scaled matrix (compare with σ_i²); 0 = off")
+            self.ridge.on_update(self._safe(lambda e: self.s.set(ridge=float(self.ridge.value))))
+            self._show_solver_rows()
+
+        # ---- export
+        with self.tab_export:
+            gui.add_markdown("Download the current result of **this** session.")
+            self.b_json = gui.add_button("Coefficients (JSON)", hint="engine.coeffile schema, reloadable with the CLI")
+            self.b_csv = gui.add_button("Coefficients (CSV)")
+            self.b_html = gui.add_button("HTML report", hint="self-contained: figures, tables, settings; opens offline")
+            self.b_png = gui.add_button("Plan view (PNG)", hint="screenshot of the 3-D plan view")
+        self.b_json.on_click(self._safe(lambda e: self.s.export("json")))
+        self.b_csv.on_click(self._safe(lambda e: self.s.export("csv")))
+        self.b_html.on_click(self._safe(lambda e: self.s.export("html")))
+        self.b_png.on_click(self._safe(lambda e: self.s.export("png")))
+
+    # ---------------------------------------------------------------- helpers
+    def _safe(self, fn):
+        """Wrap a callback: ignore programmatic updates, turn every exception into a notification."""
+        @functools.wraps(fn)
+        def wrapped(event=None):
+            if self.quiet.on:
+                return
+            try:
+                fn(event)
+            except Exception as exc:   # noqa: BLE001 - a callback must never raise into viser
+                self.s.report_error(exc, traceback.format_exc())
+        return wrapped
+
+    @staticmethod
+    def _status_html(text: str, color: str) -> str:
+        return (f"<div style='padding:2px 10px 4px 10px;font-size:11.5px'><span style='color:{color}'>●</span> "
+                f"{text}</div>")
+
+    def set_status(self, text: str, color: str = "#2b8a3e"):
+        self.status.content = self._status_html(text, color)
+
+    @staticmethod
+    def _n_terms(names) -> dict:
+        n = {eq: 0 for eq in EQS}
+        for nm in names:
+            n[parse_term(nm).equation] += 1
+        return n
+
+    def _add_track_box(self, name: str):
+        tr = self.s.tracks[name]
+        d = tr.data
+        dur = float(d["t_s"].iloc[-1] - d["t_s"].iloc[0])
+        hint = f"{tr.meta.manoeuvre or 'track'} · {len(d)} rows · {dur:.0f} s · {tr.meta.source[:80]}"
+        box = self.gui.add_checkbox(name, name in self.s.settings.tracks, hint=hint)
+        box.on_update(self._safe(lambda e: self._on_tracks()))
+        self.track_boxes[name] = box
+
+    def _on_tracks(self):
+        sel = tuple(n for n, b in self.track_boxes.items() if b.value)
+        self.s.set(tracks=sel)
+
+    def _on_upload(self, event):
+        f = self.upload.value
+        name = self.s.add_upload(f.name, f.content)
+        if name is not None:
+            with self.tracks_folder:
+                self._add_track_box(name)
+            self._on_tracks()
+
+    def add_manoeuvre_option(self, label: str, key: str):
+        self.man_options[label] = key
+        with self.quiet:
+            self.manoeuvre.options = tuple(self.man_options)
+
+    # ---- model
+    def _build_coefficients(self, preset_name: str, enabled):
+        for f in self.eq_folders.values():
+            f.remove()
+        self.eq_folders, self.coef_boxes = {}, {}
+        ts = preset(preset_name)
+        with self.tab_model:
+            for i, eq in enumerate(EQS):
+                terms = ts.by_equation(eq)
+                folder = self.gui.add_folder(f"{EQ_NAMES[eq]} ({len(terms)})", order=100 + i)
+                self.eq_folders[eq] = folder
+                with folder:
+                    grp = self.gui.add_button_group(f"{eq} terms", ("all", "none"))
+                    grp.on_click(self._safe(functools.partial(self._on_all_none, eq)))
+                    for t in terms:
+                        ref = ""
+                        box = self.gui.add_checkbox(t.name, t.name in enabled,
+                                                    hint=f"{display_name(t.name, 'unicode')} [{si_unit(t.name)}]{ref}")
+                        box.on_update(self._safe(lambda e: self._on_terms()))
+                        self.coef_boxes[t.name] = box
+
+    def _on_terms(self):
+        self.s.set(terms=tuple(n for n, b in self.coef_boxes.items() if b.value))
+
+    def _on_all_none(self, eq, event):
+        val = (event.target.value if event is not None else "all") == "all"
+        with self.quiet:
+            for n, b in self.coef_boxes.items():
+                if parse_term(n).equation == eq:
+                    b.value = val
+        self._on_terms()
+
+    def set_all(self, eq: str, on: bool):
+        """Programmatic 'all' / 'none' for one equation (tests, benchmark)."""
+        with self.quiet:
+            for n, b in self.coef_boxes.items():
+                if parse_term(n).equation == eq:
+                    b.value = on
+        self._on_terms()
+
+    def _on_preset(self, event):
+        name = self.preset.value
+        names = preset(name).names
+        self._build_coefficients(name, names)
+        self.s.set(preset=name, terms=names)
+
+    # ---- numerics
+    def _on_h(self, event):
+        h = float(self.h.value)
+        if not (math.isfinite(h) and h > 0):
+            raise ValueError(f"h must be > 0 s, got {h}")
+        self.s.set(h=h)
+
+    def _on_solver(self):
+        self.s.set(solver=SOLVERS[self.solver.value], truncation=TRUNCATIONS[self.truncation.value])
+        self._show_solver_rows()
+
+    def _show_solver_rows(self):
+        st = self.s.settings
+        svd = st.solver == "svd"
+        self.truncation.visible = svd
+        for eq in EQS:
+            self.thr[eq].visible = svd and st.truncation == "threshold"
+            self.rank[eq].visible = svd and st.truncation == "rank"
+        self.ridge.visible = svd
+
+    def _on_thr(self, eq, event):
+        lr = dict(self.s.settings.log_rcond)
+        lr[eq] = float(self.thr[eq].value)
+        self.s.set(log_rcond=tuple((k, lr[k]) for k in EQS))
+
+    def _on_rank(self, eq, event):
+        rk = {k: int(self.rank[k].value) for k in EQS}
+        self.s.set(rank=tuple((k, rk[k]) for k in EQS))
+
+    def sync_ranks(self, terms) -> tuple:
+        """Rank sliders follow the number of enabled coefficients (a full rank stays full)."""
+        n = self._n_terms(terms)
+        out = []
+        with self.quiet:
+            for eq in EQS:
+                sl = self.rank[eq]
+                old_max, val = int(sl.max), int(sl.value)
+                new_max = max(n[eq], 1)
+                if old_max != new_max:
+                    new_val = new_max if val >= old_max else min(val, new_max)
+                    sl.max = new_max
+                    sl.value = min(new_val, n[eq])
+                out.append((eq, int(min(sl.value, n[eq]))))
+        return tuple(out)
+
+    def set_time_range(self, t_max: float):
+        with self.quiet:
+            t_max = max(1.0, math.ceil(t_max))
+            if float(self.time.max) != t_max:
+                self.time.max = t_max
+            if self.time.value > t_max:
+                self.time.value = t_max
