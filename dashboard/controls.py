@@ -107,7 +107,7 @@ class Controls:
                                        hint="rigid-body terms with the CG at x_G forward of midship; off: origin at the CG "
                                             "(x_G = 0, as in the thesis)")
             self.xg.on_update(self._safe(lambda e: self.s.set(xg=bool(self.xg.value))))
-            self._build_coefficients(st.preset, st.terms)
+        self._build_coefficients(st.preset, st.terms)
 
         # ---- numerics
         with self.tab_num:

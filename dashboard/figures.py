@@ -25,9 +25,23 @@ PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
 _DEG = 180.0 / math.pi
 
 
+_AXIS = dict(gridcolor="#e9ecef", linecolor="#adb5bd", zerolinecolor="#ced4da", ticks="outside",
+             tickcolor="#adb5bd", ticklen=3, automargin=True, title=dict(standoff=6))
+#: a small explicit template (the full plotly_white template costs ~20 ms per figure to validate/copy)
+TEMPLATE = dict(layout=dict(paper_bgcolor="white", plot_bgcolor="white", xaxis=_AXIS, yaxis=_AXIS,
+                            colorway=list(("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd")),
+                            hoverlabel=dict(font=dict(size=11))))
+
+
+def _fig(data: list, layout: dict) -> go.Figure:
+    """A plotly Figure from plain trace/layout dicts without validation (~10x faster); the dicts
+    are built here, so they are valid by construction (checked in the tests with validation)."""
+    return go.Figure(data=data, layout=layout, _validate=False)
+
+
 def _base_layout(title: str, **kw) -> dict:
-    lay = dict(template="plotly_white", font=FONT, title=dict(text=title, x=0.01, xanchor="left",
-                                                              font=dict(size=13)),
+    lay = dict(template=TEMPLATE, font=FONT, title=dict(text=title, x=0.01, xanchor="left",
+                                                        font=dict(size=13)),
                margin=dict(l=62, r=12, t=42, b=44), hovermode="x unified",
                legend=dict(orientation="h", yanchor="bottom", y=1.0, xanchor="right", x=1.0,
                            font=dict(size=10)))
@@ -35,9 +49,24 @@ def _base_layout(title: str, **kw) -> dict:
     return lay
 
 
-def _decimate(a: np.ndarray, n: int = 700) -> np.ndarray:
+def _decimate(a: np.ndarray, n: int = 600) -> np.ndarray:
     step = max(1, int(math.ceil(len(a) / n)))
     return a[::step]
+
+
+def _f32(a) -> np.ndarray:
+    """float32 arrays: half the bytes and half the serialisation time of float64 (plotly base64)."""
+    return np.asarray(a, dtype=np.float32)
+
+
+def _x(t: np.ndarray) -> dict:
+    """x0/dx for a uniform time grid (one array less per trace), else the float32 array."""
+    t = np.asarray(t, float)
+    if len(t) > 2:
+        d = np.diff(t)
+        if np.allclose(d, d[0], rtol=1e-6, atol=1e-9):
+            return dict(x0=float(t[0]), dx=float(d[0]))
+    return dict(x=_f32(t))
 
 
 # ---------------------------------------------------------------------------------- SVD
@@ -54,30 +83,31 @@ def singular_values_figure(result, thresholds: dict | None = None) -> go.Figure:
             continue
         idx = np.arange(1, s.size + 1)
         kept = idx <= e.rank
+        shift = {"X": -0.12, "Y": 0.0, "N": 0.12}[e.equation]     # Y and N often coincide: side by side
         col = EQ_COLORS[e.equation]
         kappa = "∞" if not math.isfinite(e.condition_number) else f"{e.condition_number:.3g}"
         name = f"{e.equation}: rank {e.rank}/{s.size}, κ = {kappa}"
         y = np.maximum(s, tiny)
-        traces.append(go.Scatter(x=idx, y=y, mode="lines+markers", name=name, legendgroup=e.equation,
+        traces.append(dict(type="scatter", x=idx + shift, y=y, mode="lines+markers", name=name, legendgroup=e.equation,
                                  line=dict(color=col, width=1.5), uid=f"sv{e.equation}",
                                  marker=dict(size=np.where(kept, 7, 9), color=np.where(kept, col, "white").tolist(),
                                              line=dict(color=col, width=1.5)),
-                                 hovertemplate=f"{e.equation} σ%{{x}} = %{{y:.3e}}<extra></extra>"))
+                                 customdata=idx, hovertemplate=f"{e.equation}: σ%{{customdata}} = %{{y:.3e}}<extra></extra>"))
         thr = thresholds.get(e.equation, e.threshold)
         if thr and thr > 0:
-            traces.append(go.Scatter(x=[0.6, s.size + 0.4], y=[thr, thr], mode="lines", name=f"{e.equation} threshold",
+            traces.append(dict(type="scatter", x=[0.6, s.size + 0.4], y=[thr, thr], mode="lines", name=f"{e.equation} threshold",
                                      legendgroup=e.equation, showlegend=False, uid=f"thr{e.equation}",
                                      line=dict(color=col, width=1.2, dash="dash"),
                                      hovertemplate=f"{e.equation} threshold %{{y:.2e}}<extra></extra>"))
-    fig = go.Figure(data=traces, layout=_base_layout(
+    fig = _fig(traces, _base_layout(
         "Singular values of the column-scaled regression matrix", hovermode="closest",
         legend=dict(orientation="h", yanchor="top", y=-0.2, x=0, font=dict(size=10)),
         margin=dict(l=62, r=12, t=36, b=86),
         xaxis=dict(title=dict(text="index i (–)"), dtick=1, zeroline=False),
-        yaxis=dict(title=dict(text="σᵢ (–)"), type="log", exponentformat="power")))
-    fig.add_annotation(text="dashed: truncation threshold · open markers: discarded", xref="paper",
-                       yref="paper", x=0, y=1.0, yanchor="bottom", showarrow=False,
-                       font=dict(size=9, color="#666"))
+        yaxis=dict(title=dict(text="σᵢ (–)"), type="log", exponentformat="power"),
+        annotations=[dict(text="dashed: truncation threshold · open markers: discarded", xref="paper",
+                          yref="paper", x=0, y=1.0, yanchor="bottom", showarrow=False,
+                          font=dict(size=9, color="#666"))]))
     return fig
 
 
@@ -104,6 +134,15 @@ def _fmt(x, digits=4) -> str:
     if x == 0:
         return "0"
     return f"{x:.{digits}g}" if 1e-3 <= abs(x) < 1e5 else f"{x:.{digits - 1}e}"
+
+
+_SUP = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
+
+def pretty_unit(unit: str) -> str:
+    """'kg s/m^2' -> 'kg s/m²'."""
+    import re
+    return re.sub(r"\^(-?\d+)", lambda m: m.group(1).translate(_SUP), unit)
 
 
 def _err_class(pct: float) -> str:
@@ -149,7 +188,7 @@ def coefficient_table_html(result, ship) -> str:
         mark = (" <span title='part of an unresolved direction (see SVD tab)' style='color:#e67700'>⚠</span>"
                 if r["unresolved"] else "")
         cells = [f"{display_name(r['name'], 'html')}{mark}", _fmt(r["value"]),
-                 f"<span class='u'>{html.escape(r['unit'])}</span>", _fmt(r["primed"]), _fmt(r["std_error"], 3)]
+                 f"<span class='u'>{html.escape(pretty_unit(r['unit']))}</span>", _fmt(r["primed"]), _fmt(r["std_error"], 3)]
         if has_ref:
             if r["ref"] is None:
                 cells += ["–", "–"]
@@ -285,8 +324,9 @@ def _stacked(n: int, gap: float = 0.035) -> tuple[list, dict]:
     for i, d in enumerate(doms):
         k = "" if i == 0 else str(i + 1)
         lay[f"yaxis{k}"] = dict(domain=list(d), anchor=f"x{k}", zeroline=False)
-        lay[f"xaxis{k}"] = dict(anchor=f"y{k}", matches="x" if i else None, showticklabels=(i == n - 1),
-                                 zeroline=False)
+        lay[f"xaxis{k}"] = dict(anchor=f"y{k}", showticklabels=(i == n - 1), zeroline=False)
+        if i:
+            lay[f"xaxis{k}"]["matches"] = "x"
     lay[f"xaxis{n if n > 1 else ''}"]["title"] = dict(text="t (s)")
     return doms, lay
 
@@ -305,15 +345,14 @@ def time_series_figure(ref_df, pred_df, ref_name="reference", pred_name="predict
             if df is None or col not in df.columns:
                 continue
             t = _decimate(df[C.T].to_numpy())
-            y = _decimate(df[col].to_numpy()) * k
-            if col == C.PSI:
-                y = np.unwrap(y / _DEG) * _DEG
-            traces.append(go.Scatter(x=t, y=y, mode="lines", name=name, legendgroup=name, showlegend=(i == 0),
+            y = _decimate(df[col].to_numpy())
+            y = (np.unwrap(y) if col == C.PSI else y) * k
+            traces.append(dict(type="scatter", **_x(t), y=_f32(y), mode="lines", name=name, legendgroup=name, showlegend=(i == 0),
                                      line=dict(color=color, width=1.6, dash=dash), xaxis=f"x{ax}", yaxis=f"y{ax}",
                                      uid=f"{col}-{name[:4]}", hovertemplate=f"%{{y:.4g}}"))
     lay = _base_layout("Time series — reference vs prediction", **lay)
     lay["margin"] = dict(l=62, r=12, t=48, b=40)
-    return go.Figure(data=traces, layout=lay)
+    return _fig(traces, lay)
 
 
 # ---------------------------------------------------------------------------------- forces
@@ -333,9 +372,12 @@ def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None 
     """Per-coefficient contributions c_i·φ_i to one equation over time (thesis Figs. 8.9–8.16),
     with the hull total, the known (propeller + rudder) force and the rigid-body side."""
     if not parts or eq not in parts:
-        return go.Figure(layout=_base_layout(f"{EQ_TITLES[eq]} — no data"))
+        return _fig([], _base_layout(f"{EQ_TITLES[eq]} — no data"))
     df = parts[eq]
+    step = max(1, int(math.ceil(len(df) / 600)))
+    df = df.iloc[::step] if step > 1 else df
     t = df[C.T].to_numpy()
+    xs = _x(t)
     coef = [c for c in df.columns if c not in (C.T, "hull_total", "known", "rigid_body")]
     if top:
         rms = {c: float(np.sqrt(np.mean(df[c].to_numpy() ** 2))) for c in coef}
@@ -345,7 +387,7 @@ def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None 
     k, unit = _si_scale(vmax, eq == "N")
     traces = []
     for i, c in enumerate(coef):
-        traces.append(go.Scatter(x=t, y=df[c].to_numpy() / k, mode="lines", name=display_name(c, "html"),
+        traces.append(dict(type="scatter", **xs, y=_f32(df[c].to_numpy() / k), mode="lines", name=display_name(c, "html"),
                                  uid=f"f{c}", line=dict(width=1.3, color=PALETTE[i % len(PALETTE)]),
                                  hovertemplate="%{y:.4g}"))
     styles = {"hull_total": ("hull total Σ", dict(color="#000", width=2.2)),
@@ -353,14 +395,14 @@ def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None 
               "rigid_body": ("rigid body (inertia)", dict(color="#000", width=1.4, dash="dot"))}
     for c in extra:
         name, line = styles[c]
-        traces.append(go.Scatter(x=t, y=df[c].to_numpy() / k, mode="lines", name=name, uid=f"f{c}", line=line,
+        traces.append(dict(type="scatter", **xs, y=_f32(df[c].to_numpy() / k), mode="lines", name=name, uid=f"f{c}", line=line,
                                  hovertemplate="%{y:.4g}"))
     title = f"{EQ_TITLES[eq]} — contributions on {label}" if label else EQ_TITLES[eq]
     lay = _base_layout(title, hovermode="x", xaxis=dict(title=dict(text="t (s)")),
                        yaxis=dict(title=dict(text=f"{eq} contribution ({unit})")),
                        legend=dict(orientation="v", x=1.01, y=1.0, xanchor="left", font=dict(size=10)),
                        margin=dict(l=62, r=8, t=36, b=40))
-    return go.Figure(data=traces, layout=lay)
+    return _fig(traces, lay)
 
 
 # ---------------------------------------------------------------------------------- plan (report)
@@ -373,17 +415,17 @@ def plan_figure(ref_df, pred_df, contours_ref=None, contours_pred=None, ref_name
                                         (pred_df, pred_name, PRED_COLOR, "dash", contours_pred)):
         if df is None:
             continue
-        traces.append(go.Scatter(x=_decimate(df[C.Y].to_numpy(), 1500), y=_decimate(df[C.X].to_numpy(), 1500),
+        traces.append(dict(type="scatter", x=_decimate(df[C.Y].to_numpy(), 1500), y=_decimate(df[C.X].to_numpy(), 1500),
                                  mode="lines", name=name, line=dict(color=color, width=1.8, dash=dash)))
         if cont is not None and len(cont):
             xs, ys = [], []
             for poly in cont:
                 xs += list(poly[:, 0]) + [poly[0, 0], None]
                 ys += list(poly[:, 1]) + [poly[0, 1], None]
-            traces.append(go.Scatter(x=xs, y=ys, mode="lines", fill="toself", name=f"{name} contours",
+            traces.append(dict(type="scatter", x=xs, y=ys, mode="lines", fill="toself", name=f"{name} contours",
                                      line=dict(color=color, width=1), opacity=0.6, showlegend=False,
                                      hoverinfo="skip"))
     lay = _base_layout("Plan view (north up)", hovermode="closest",
                        xaxis=dict(title=dict(text="y, east (m)"), zeroline=False),
                        yaxis=dict(title=dict(text="x, north (m)"), scaleanchor="x", scaleratio=1, zeroline=False))
-    return go.Figure(data=traces, layout=lay)
+    return _fig(traces, lay)

@@ -265,7 +265,9 @@ class Pipeline:
         return decompose(coeffs, rows, self.ship, xg=s.xg), f"fitted data of track '{target}'"
 
     # -- all ---------------------------------------------------------------------------------
-    def run(self, s: Settings, tracks: dict) -> Results:
+    def run(self, s: Settings, tracks: dict, on_fit=None) -> Results:
+        """All stages; ``on_fit(partial Results)`` is called as soon as the fit is known, so the
+        caller can show the coefficients and singular values before the (slower) prediction."""
         timings, errors, notes = [], [], []
         out = dict(settings=s)
         t0 = time.perf_counter()
@@ -292,6 +294,8 @@ class Pipeline:
                                           for e in result.equations if e.singular_values)
         except InputError as e:
             errors.append(("fit", str(e)))
+        if on_fit is not None:
+            on_fit(Results(**out, errors=tuple(errors), timings=tuple(timings)))
         try:
             ref, label = self.reference(s, tracks)
             out.update(reference=ref, reference_label=label)

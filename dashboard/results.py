@@ -62,8 +62,8 @@ class ResultsPanel:
         else:
             handle.content = value
 
-    def show(self, r) -> list[str]:
-        """Push the results; returns the names of the outputs that were sent."""
+    def show(self, r, part: str = "all") -> list[str]:
+        """Push the results (``part='fit'``: only the outputs of the fit); returns the names sent."""
         ship = self.s.ship
         sent = []
         fit = r.fit
@@ -76,6 +76,8 @@ class ResultsPanel:
             self._send("diagnostics", self.diag_html, F.diagnostics_html(fit))
             self._send("unresolved", self.unres_md, F.unresolved_markdown(fit))
             sent += ["singular_values", "diagnostics", "unresolved"]
+        if part == "fit":
+            return sent
         errors = tuple(e for e in r.errors if e[0] != "forces")
         if self._changed("imo", r.metrics_ref, r.metrics_pred, r.prediction, errors):
             self._send("imo", self.imo_html, F.imo_table_html(r.metrics_ref, r.metrics_pred, r.prediction, errors))

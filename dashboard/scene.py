@@ -64,12 +64,11 @@ def contour_polygons(df, L: float, B: float, interval: float) -> list[np.ndarray
         return []
     outline = hull_outline(L, B)
     t = df[C.T].to_numpy()
-    out = []
-    for tq in np.arange(t[0], t[-1] + 1e-9, float(interval))[:400]:
-        st = sample_state(df, float(tq))
-        if st is not None:
-            out.append(body_to_scene(outline, *st))
-    return out
+    tq = np.arange(t[0], t[-1] + 1e-9, float(interval))[:400]
+    x = np.interp(tq, t, df[C.X].to_numpy())
+    y = np.interp(tq, t, df[C.Y].to_numpy())
+    psi = np.interp(tq, t, np.unwrap(df[C.PSI].to_numpy()))
+    return [body_to_scene(outline, a, b, c) for a, b, c in zip(x, y, psi)]
 
 
 def polygons_mesh(polys: list[np.ndarray], z: float) -> tuple[np.ndarray, np.ndarray]:
@@ -150,6 +149,8 @@ class PlanView:
         self.markers = {}
         self.time_label = None
         self._grid_key = None
+        self._legend = ("reference", "prediction", "")
+        self.interval = 60.0
         outline = hull_outline(self.L, self.B)
         # marker outline in scene axes at psi = 0 (body x forward -> north = scene Y)
         self._marker_poly = np.column_stack([outline[:, 1], outline[:, 0]])
@@ -172,11 +173,14 @@ class PlanView:
                 continue
             sc.add_line_segments(f"{p}/{key}/track", track_segments(df, Z_TRACK), rgb, thickness=2.5 if key == "ref" else 2.2,
                                  thickness_units="screen")
+        self._legend = (ref_name, pred_name, stop_note)
+        self._draw_legend(ref_name, pred_name, stop_note)
         self.set_interval(interval)
-        self._draw_legend(ref_name, pred_name, interval, stop_note)
 
     def set_interval(self, interval: float):
+        """Redraw the ship contours every `interval` seconds (and the legend that states it)."""
         sc, p = self.scene, self.p
+        self.interval = float(interval)
         polys = []
         for df, key, rgb, fill in ((self.ref_df, "ref", REF_RGB, REF_FILL), (self.pred_df, "pred", PRED_RGB, PRED_FILL)):
             cp = contour_polygons(df, self.L, self.B, interval)
@@ -190,6 +194,7 @@ class PlanView:
             sc.add_line_segments(f"{p}/{key}/outlines", polygons_segments(cp, Z_CONTOUR + 0.2), rgb,
                                  thickness=1.2, thickness_units="screen")
         self.contours = tuple(polys)
+        self._draw_note()
 
     def set_time(self, t: float):
         """Move the ship markers of both tracks to time t (hidden where a track has no data)."""
@@ -209,19 +214,23 @@ class PlanView:
             h.position = (y, x, Z_MARKER)
             h.wxyz = heading_wxyz(psi)
             h.visible = True
-        e0, e1, n0, n1 = self.box
-        span = max(e1 - e0, n1 - n0)
-        self.time_label = sc.add_label(f"{p}/legend/time", f"t = {t:.0f} s", position=(e0, n1 + 0.17 * span, 4.0),
-                                       anchor="bottom-left", font_screen_scale=1.1)
+        x0, y0, dx, dy = self._legend_xy()
+        pos = (x0, y0 + dy, 4.0)
+        if self.time_label is None:
+            self.time_label = sc.add_label(f"{p}/legend/time", f"t = {t:.0f} s", position=pos,
+                                           anchor="center-left", font_screen_scale=1.05)
+        else:
+            self.time_label.text = f"t = {t:.0f} s"
+            self.time_label.position = pos
 
     def _draw_grid(self):
         e0, e1, n0, n1 = self.box
         span = max(e1 - e0, n1 - n0, 200.0)
         step = nice_step(span, 8)
-        pad = 0.25 * span
+        pad = 1.5 * span
         ge0, ge1 = math.floor((e0 - pad) / step) * step, math.ceil((e1 + pad) / step) * step
         gn0, gn1 = math.floor((n0 - pad) / step) * step, math.ceil((n1 + pad) / step) * step
-        key = (ge0, ge1, gn0, gn1, step)
+        key = (ge0, ge1, gn0, gn1, step) + tuple(round(v / step, 1) for v in self.box)
         if key == self._grid_key:
             return
         self._grid_key = key
@@ -231,36 +240,47 @@ class PlanView:
                     cell_color=(226, 230, 234), section_color=(170, 178, 186), cell_thickness=0.8,
                     section_thickness=1.2, position=((ge0 + ge1) / 2, (gn0 + gn1) / 2, Z_GRID),
                     fade_distance=1e9, fade_strength=0.0, shadow_opacity=0.0)
-        # coordinate labels on the lower and left edges of the grid
-        sc.add_frame(f"{p}/axes", show_axes=False)
+        # coordinate labels just outside the data box (inside the camera view), at section lines
+        if getattr(self, "_axes", None) is not None:
+            self._axes.remove()                      # drops the old labels with it
+        self._axes = sc.add_frame(f"{p}/axes", show_axes=False)
+        le, ln = e0 - 0.06 * span, n0 - 0.06 * span
         i = 0
-        for e in np.arange(ge0, ge1 + 1e-6, step):
-            sc.add_label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, gn0, 0.5), anchor="top-center", font_screen_scale=0.8)
+        for e in np.arange(math.ceil(le / step) * step, e1 + 0.1 * span, step):
+            sc.add_label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, ln, 0.5), anchor="top-center",
+                         font_screen_scale=0.8)
             i += 1
         j = 0
-        for n in np.arange(gn0, gn1 + 1e-6, step):
-            sc.add_label(f"{p}/axes/n{j}", f"{n:.0f}", position=(ge0, n, 0.5), anchor="center-right", font_screen_scale=0.8)
+        for n in np.arange(math.ceil(ln / step) * step, n1 + 0.1 * span, step):
+            sc.add_label(f"{p}/axes/n{j}", f"{n:.0f}", position=(le, n, 0.5), anchor="center-right",
+                         font_screen_scale=0.8)
             j += 1
-        sc.add_label(f"{p}/axes/etitle", "y, east (m) →", position=((ge0 + ge1) / 2, gn0 - 0.045 * h, 0.5),
+        sc.add_label(f"{p}/axes/etitle", "y, east (m) →", position=((e0 + e1) / 2, ln - 0.06 * span, 0.5),
                      anchor="top-center", font_screen_scale=0.9)
-        sc.add_label(f"{p}/axes/ntitle", "x, north (m) ↑", position=(ge0, gn1, 0.5), anchor="bottom-left",
-                     font_screen_scale=0.9)
+        sc.add_label(f"{p}/axes/ntitle", "↑ x, north (m)", position=(le, n1 + 0.1 * span, 0.5),
+                     anchor="bottom-right", font_screen_scale=0.9)
         self.grid_box = (ge0, ge1, gn0, gn1)
 
-    def _draw_legend(self, ref_name: str, pred_name: str, interval: float, stop_note: str):
-        sc, p = self.scene, self.p
+    def _legend_xy(self):
         e0, e1, n0, n1 = self.box
         span = max(e1 - e0, n1 - n0, 200.0)
-        x0, y0, dx, dy = e0, n1 + 0.12 * span, 0.08 * span, 0.045 * span
+        return e0, n1 + 0.12 * span, 0.08 * span, 0.045 * span
+
+    def _draw_note(self):
+        x0, y0, dx, dy = self._legend_xy()
+        note = f"ship contours every {self.interval:g} s · L = {self.L:g} m, B = {self.B:g} m"
+        self.scene.add_label(f"{self.p}/legend/note", note, position=(x0, y0 - 2 * dy, 4.0), anchor="center-left",
+                             font_screen_scale=0.8)
+
+    def _draw_legend(self, ref_name: str, pred_name: str, stop_note: str):
+        sc, p = self.scene, self.p
+        x0, y0, dx, dy = self._legend_xy()
         for i, (name, rgb) in enumerate(((ref_name, REF_RGB), (pred_name, PRED_RGB))):
             y = y0 - i * dy
             seg = np.array([[[x0, y, 4.0], [x0 + dx, y, 4.0]]], np.float32)
             sc.add_line_segments(f"{p}/legend/line{i}", seg, rgb, thickness=4, thickness_units="screen")
             sc.add_label(f"{p}/legend/text{i}", name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
                          font_screen_scale=0.95)
-        note = f"ship contours every {interval:g} s · L = {self.L:g} m, B = {self.B:g} m"
-        sc.add_label(f"{p}/legend/note", note, position=(x0, y0 - 2 * dy, 4.0), anchor="center-left",
-                     font_screen_scale=0.8)
         stop = sc.add_label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - 2.8 * dy, 4.0),
                             anchor="center-left", font_screen_scale=0.9)
         stop.visible = bool(stop_note)
@@ -280,10 +300,11 @@ class PlanView:
         except Exception:
             aspect = 1.6
         pose = self.camera_pose(aspect)
-        camera.max_orbit_distance = max(float(camera.max_orbit_distance), 20 * pose["position"][2])
+        if float(camera.max_orbit_distance) < 20 * pose["position"][2]:
+            camera.max_orbit_distance = 20 * pose["position"][2]
         camera.far = pose["far"]
         camera.near = pose["near"]
         camera.fov = pose["fov"]
         camera.up_direction = (0.0, 0.0, 1.0)
-        camera.look_at = pose["look_at"]
-        camera.position = pose["position"]
+        camera.position = pose["position"]        # position first: it drags look_at along,
+        camera.look_at = pose["look_at"]          # then aim at the centre (viser 1.1 semantics)

@@ -40,7 +40,7 @@ def _add_manoeuvre_args(p, required=True):
                    help="acceleration: steady start speed in m/s (default half the approach speed)")
     p.add_argument("--rps", type=float, default=None, help="propeller rps (default: trimmed for --speed)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="duration in s")
-    p.add_argument("--dt", type=float, default=None, metavar="S", help="integration step in s (default L/U/80)")
+    p.add_argument("--dt", type=float, default=None, metavar="S", help="integration step in s (default L/U/20 rounded: 2 s for KVLCC2)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4")
     p.add_argument("--out", required=True, metavar="FILE.csv")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")

@@ -207,7 +207,12 @@ def _execute(t, d, threshold_deg=0.5) -> _Execute:
             i1 = None
             break
         i1 = max(int(idx[0]), 1)
-        ref = float(np.median(d[:i1]))
+        # samples just before i1 that already left ref (a ramp below the threshold) are not "still"
+        small = max(4.0 * sig, 1e-9)
+        i0 = i1
+        while i0 > 1 and abs(d[i0 - 1] - ref) > small:
+            i0 -= 1
+        ref = float(np.median(d[:i0]))
     if i1 is None:
         if abs(d[0]) > thr:  # constant, non-zero rudder for the whole track
             return _Execute(float(t[0]), 0, 0.0, True)

@@ -13,6 +13,7 @@ rejected by the simulator (a four-quadrant propeller model would be needed).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -143,6 +144,7 @@ class MMGModel:
         return dict(X_H=X_H, X_P=X_P, X_R=X_R, Y_H=Y_H, Y_R=Y_R, N_H=N_H, N_R=N_R, thrust=T)
 
 
+@functools.lru_cache(maxsize=256)
 def trim_rps(ship: Ship, speed: float | None = None) -> float:
     """Propeller rps giving X = 0 on a steady straight run at `speed` (m/s), rudder amidships."""
     from scipy.optimize import brentq

@@ -72,6 +72,26 @@ class FittedModel:
         object.__setattr__(self, "_mmg", MMGModel(self.ship))
         object.__setattr__(self, "_xG", xG)
 
+    @property
+    def x_G(self) -> float:
+        """x_G used in the rigid-body terms (0 when the fit was made with xg=False)."""
+        return self._xG
+
+    @property
+    def minv(self) -> tuple:
+        """Inverse of the mass matrix (rigid body minus the fitted added masses)."""
+        return self._minv
+
+    def term_arrays(self):
+        """Velocity terms as arrays for the compiled loop: coefficient, equation index (0 X, 1 Y,
+        2 N), factor indices into (u, |u|, v, |v|, r, |r|) padded with -1."""
+        terms = [(e, c, idx) for e, p in enumerate(self._poly) for c, idx in p]
+        width = max([len(i) for _, _, i in terms] + [1])
+        pf = -np.ones((len(terms), width), dtype=np.int64)
+        for k, (_, _, idx) in enumerate(terms):
+            pf[k, :len(idx)] = idx
+        return (np.array([c for _, c, _ in terms], float), np.array([e for e, _, _ in terms], np.int64), pf)
+
     @classmethod
     def from_fit(cls, result, ship: Ship, **kw) -> "FittedModel":
         return cls(ship=ship, coefficients=tuple(result.coefficients), xg=result.xg, **kw)

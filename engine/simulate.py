@@ -134,6 +134,125 @@ def _diverged(s, U_ref):
     return ""
 
 
+@dataclass(frozen=True)
+class _LoopSpec:
+    state0: tuple
+    delta0: float
+    delta_cmd: float
+    rps: float
+    sign: int
+    amp: float
+    switch: float | None
+    stop_heading: float | None
+    max_rev: int
+    t_sched: np.ndarray | None
+    d_sched: np.ndarray | None
+    n_sched: np.ndarray | None
+    rate_limited: bool
+    rate: float
+    dt: float
+    n_steps: int
+    t0_s: float
+    U_ref: float
+    method: str
+
+
+def _loop_python(model, sp: _LoopSpec):
+    """The integration loop in Python (any model object); engine/fastsim.py is its compiled twin."""
+    state, delta, n_now = sp.state0, sp.delta0, sp.rps
+    sign, delta_cmd, rate, dt, t0_s = sp.sign, sp.delta_cmd, sp.rate, sp.dt, sp.t0_s
+    psi0 = state[2]
+    rows, deltas, ns, revs = [state], [delta], [n_now], []
+    reason, t_stop = "", None
+    for k in range(sp.n_steps):
+        t = k * dt
+        if sp.t_sched is not None:
+            n_now = float(np.interp(t0_s + t, sp.t_sched, sp.n_sched))
+            if sp.rate_limited:
+                cmd = float(np.interp(t0_s + t + dt, sp.t_sched, sp.d_sched))
+                dfun = lambda tau, d0=delta, c=cmd: _ramp(d0, c, rate, tau)
+            else:
+                dfun = lambda tau, tt=t: float(np.interp(t0_s + tt + tau, sp.t_sched, sp.d_sched))
+        else:
+            dfun = lambda tau, d0=delta, c=delta_cmd: _ramp(d0, c, rate, tau)
+        new = _step(model, sp.method, t0_s + t, state, dt, dfun, n_now)
+        new_delta = dfun(dt)
+        if sp.switch is not None:
+            g0 = sign * (state[2] - psi0) - sp.switch
+            g1 = sign * (new[2] - psi0) - sp.switch
+            if g0 < 0 <= g1:
+                # reversal inside this step: integrate to the crossing, reverse the command, go on
+                tau = _hermite_root(g0, g1, sign * state[5], sign * new[5], dt)
+                mid = _step(model, sp.method, t0_s + t, state, tau, dfun, n_now) if tau > 0 else state
+                d_mid = dfun(tau)
+                sign = -sign
+                delta_cmd = sign * sp.amp
+                dfun2 = lambda s_, d0=d_mid, c=delta_cmd: _ramp(d0, c, rate, s_)
+                new = _step(model, sp.method, t0_s + t + tau, mid, dt - tau, dfun2, n_now) if dt - tau > 0 else mid
+                new_delta = dfun2(dt - tau)
+                revs.append(t + tau)
+        why = _diverged(new, sp.U_ref)
+        if why:
+            reason, t_stop = f"diverged at t = {t + dt:.1f} s: {why}", t + dt
+            break
+        state, delta = new, new_delta
+        rows.append(state)
+        deltas.append(delta)
+        ns.append(n_now)
+        if sp.stop_heading is not None and abs(state[2] - psi0) >= sp.stop_heading:
+            break
+        if sp.max_rev and len(revs) >= sp.max_rev:
+            break
+    return np.asarray(rows), np.asarray(deltas), np.asarray(ns), revs, reason, t_stop
+
+
+def _fast_model(model):
+    """Parameter arrays of `model` for the compiled loop, or None (run the Python loop)."""
+    from . import fastsim
+    from .model import FittedModel
+
+    if not fastsim.AVAILABLE:
+        return None
+    if type(model) is MMGModel:
+        P = fastsim.pack_ship(model.ship)
+        if model.ship.hull is None:
+            return None
+        z = np.zeros(0)
+        return (0, P, z, np.zeros(0, np.int64), np.zeros((0, 1), np.int64), np.eye(3), False,
+                np.zeros(9))
+    if type(model) is FittedModel and model.external is None:
+        P = fastsim.pack_ship(model.ship)
+        pc, peq, pf = model.term_arrays()
+        ext = np.zeros(9)
+        ext[8] = model.x_G
+        return (1, P, pc, peq, pf, np.array(model.minv), bool(model.propeller_rudder), ext)
+    return None
+
+
+def _loop_fast(arrays, sp: _LoopSpec):
+    from . import fastsim
+
+    kind, P, pc, peq, pf, minv, pr, ext = arrays
+    z = np.zeros(2)
+    ts = sp.t_sched if sp.t_sched is not None else z
+    ds = sp.d_sched if sp.d_sched is not None else z
+    nsch = sp.n_sched if sp.n_sched is not None else z
+    states, deltas, nvals, rows, rev, n_rev, code, value = fastsim.run(
+        kind, P, pc, peq, pf, minv, pr, ext, sp.method == "euler", np.array(sp.state0, float), float(sp.delta0),
+        float(sp.delta_cmd), float(sp.rps), float(sp.sign), float(sp.amp),
+        float(sp.switch) if sp.switch is not None else -1.0,
+        float(sp.stop_heading) if sp.stop_heading is not None else -1.0, int(sp.max_rev), ts, ds, nsch,
+        1 if sp.t_sched is not None else 0, sp.rate_limited, float(sp.rate), float(sp.dt), int(sp.n_steps),
+        float(sp.t0_s), float(sp.U_ref))
+    reason, t_stop = "", None
+    if code:
+        t_stop = (rows - 1) * sp.dt + sp.dt
+        why = {1: "non-finite state", 2: f"speed {value:.3g} m/s exceeds 3x the approach speed",
+               3: f"sway velocity {value:.3g} m/s exceeds 1.5x the approach speed"}[code]
+        reason = f"diverged at t = {t_stop:.1f} s: {why}"
+    return states[:rows], deltas[:rows], nvals[:rows], [float(x) for x in rev[:n_rev]], reason, t_stop
+
+
 def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, rps: float | None = None,
              duration: float | None = None, dt: float | None = None, method: str = "rk4",
              name: str | None = None, initial: tuple | None = None) -> SimResult:
@@ -142,7 +261,7 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     ship: parameters (rudder rate, approach speed); model: force model (default the ship's MMG model);
     speed: approach speed in m/s (default ship.approach_speed); rps: propeller rps (default: trimmed
     for a steady straight run at `speed` with the ship's MMG model); duration in s (default per
-    manoeuvre); dt: fixed step in s (default `default_dt`, 0.5 s for KVLCC2 full scale); method 'rk4'|'euler';
+    manoeuvre); dt: fixed step in s (default `default_dt`, 2 s for KVLCC2 full scale); method 'rk4'|'euler';
     initial: optional start (u, v, r) or (x, y, psi, u, v, r) in m, rad, m/s, rad/s (default: at the
     origin heading north, straight at the speed).
     Output: SimResult with a track of t, x, y, psi, u, v, r, their derivatives, delta, n and the force
@@ -233,64 +352,28 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
             raise InputError("initial must be (u, v, r) or (x, y, psi, u, v, r), finite, in m, rad, m/s, "
                              f"rad/s; got {initial!r}")
         state = ((0.0, 0.0, 0.0) if len(initial) == 3 else ()) + tuple(float(a) for a in initial)
-    delta = 0.0 if t_sched is None else delta_cmd
-    n_now = rps
-    psi0 = state[2]
-    U_ref = max(U0, u_init, math.hypot(state[3], state[4]))
-    rows = [state]
-    deltas = [delta]
-    ns = [n_now]
-    reason = ""
-    t_stop = None
-    t0_s = 0.0 if t_sched is None else float(t_sched[0])
-
-    for k in range(n_steps):
-        t = k * dt
-        if t_sched is not None:
-            n_now = float(np.interp(t0_s + t, t_sched, n_sched))
-            if manoeuvre.rate_limited:
-                cmd = float(np.interp(t0_s + t + dt, t_sched, d_sched))
-                d_start = delta
-                dfun = lambda tau, d0=d_start, c=cmd: _ramp(d0, c, rate, tau)
-            else:
-                dfun = lambda tau, tt=t: float(np.interp(t0_s + tt + tau, t_sched, d_sched))
-        else:
-            dfun = lambda tau, d0=delta, c=delta_cmd: _ramp(d0, c, rate, tau)
-        new = _step(model, method, t0_s + t, state, dt, dfun, n_now)
-        new_delta = dfun(dt)
-        if switch is not None:
-            g0 = sign * (state[2] - psi0) - switch
-            g1 = sign * (new[2] - psi0) - switch
-            if g0 < 0 <= g1:
-                # reversal inside this step: integrate to the crossing, reverse the command, go on
-                tau = _hermite_root(g0, g1, sign * state[5], sign * new[5], dt)
-                mid = _step(model, method, t0_s + t, state, tau, dfun, n_now) if tau > 0 else state
-                d_mid = dfun(tau)
-                sign = -sign
-                delta_cmd = sign * amp
-                dfun2 = lambda s_, d0=d_mid, c=delta_cmd: _ramp(d0, c, rate, s_)
-                new = _step(model, method, t0_s + t + tau, mid, dt - tau, dfun2, n_now) if dt - tau > 0 else mid
-                new_delta = dfun2(dt - tau)
-                extra.setdefault("reversal_times_s", []).append(t + tau)
-        why = _diverged(new, U_ref)
-        if why:
-            reason, t_stop = f"diverged at t = {t + dt:.1f} s: {why}", t + dt
-            break
-        state, delta = new, new_delta
-        rows.append(state)
-        deltas.append(delta)
-        ns.append(n_now)
-        if stop_heading is not None and abs(state[2] - psi0) >= stop_heading and duration is None:
-            break
-        if switch is not None and duration is None and len(extra.get("reversal_times_s", ())) >= manoeuvre.reversals:
-            break
-
-    arr = np.asarray(rows)
-    df = pd.DataFrame(arr, columns=[C.X, C.Y, C.PSI, C.U, C.V, C.R])
-    df.insert(0, C.T, np.arange(len(df)) * dt + t0_s)
-    df[C.DELTA] = np.asarray(deltas)
-    df[C.N_PROP] = np.asarray(ns)
-    add_model_columns(df, model)
+    spec = _LoopSpec(state0=state, delta0=0.0 if t_sched is None else delta_cmd, delta_cmd=delta_cmd, rps=rps,
+                     sign=sign, amp=amp if switch is not None else 0.0, switch=switch,
+                     stop_heading=stop_heading if duration is None else None,
+                     max_rev=manoeuvre.reversals if (switch is not None and duration is None) else 0,
+                     t_sched=t_sched, d_sched=None if t_sched is None else d_sched,
+                     n_sched=None if t_sched is None else n_sched,
+                     rate_limited=bool(getattr(manoeuvre, "rate_limited", False)), rate=rate, dt=dt,
+                     n_steps=n_steps, t0_s=0.0 if t_sched is None else float(t_sched[0]),
+                     U_ref=max(U0, u_init, math.hypot(state[3], state[4])), method=method)
+    arrays = _fast_model(model)
+    if arrays is not None:
+        arr, deltas, ns, revs, reason, t_stop = _loop_fast(arrays, spec)
+    else:
+        arr, deltas, ns, revs, reason, t_stop = _loop_python(model, spec)
+    if revs:
+        extra["reversal_times_s"] = list(revs)
+    t0_s = spec.t0_s
+    cols = {C.T: np.arange(len(arr)) * dt + t0_s}
+    cols.update(zip((C.X, C.Y, C.PSI, C.U, C.V, C.R), arr.T))
+    cols[C.DELTA], cols[C.N_PROP] = deltas, ns
+    cols.update(model_columns(cols, model))
+    df = pd.DataFrame(cols)
     if "reversal_times_s" in extra:
         extra["reversal_times_s"] = tuple(round(x, 9) for x in extra["reversal_times_s"])
     extra.update({"dt_s": dt, "method": method, "approach_speed_mps": U0, "rps": rps})
@@ -303,22 +386,23 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
 
 
 def default_dt(ship: Ship, speed: float | None = None) -> float:
-    """Default fixed step: L/U/80 rounded down to 1, 2, 2.5 or 5 x 10^k s (0.5 s for KVLCC2 full scale).
+    """Default fixed step: L/U/20 rounded down to 1, 2, 2.5 or 5 x 10^k s (2 s for KVLCC2 full scale,
+    0.25 s for the L7 model).
 
-    Halving it changes the KVLCC2 tactical diameter by ~1e-4 % and overshoots by < 0.001 deg.
+    Measured on KVLCC2 (tests/test_simulate.py): halving it changes the tactical diameter by 5e-4 %
+    and the zig-zag overshoots by < 0.004 deg; the position error against a dt/4 run is ~1e-4 L.
     """
-    raw = ship.L / (ship.approach_speed if speed is None else speed) / 80.0
+    raw = ship.L / (ship.approach_speed if speed is None else speed) / 20.0
     k = math.floor(math.log10(raw))
     return max(m * 10.0 ** k for m in (1.0, 2.0, 2.5, 5.0) if m * 10.0 ** k <= raw * (1 + 1e-12))
 
 
-def add_model_columns(df: pd.DataFrame, model) -> None:
-    """Add accelerations and force components of `model` evaluated on the track's states (in place)."""
-    u, v, r, d, n = (df[c].to_numpy() for c in (C.U, C.V, C.R, C.DELTA, C.N_PROP))
-    ud, vd, rd = model.accelerations(u, v, r, d, n, ARRAY, df[C.T].to_numpy())
-    df[C.UDOT], df[C.VDOT], df[C.RDOT] = ud, vd, rd
-    comp = model.components(u, v, r, d, n)
+def model_columns(track_cols, model) -> dict:
+    """Accelerations and force components of `model` evaluated on a track's states (column arrays)."""
+    u, v, r, d, n = (np.asarray(track_cols[c], float) for c in (C.U, C.V, C.R, C.DELTA, C.N_PROP))
+    out = dict(zip((C.UDOT, C.VDOT, C.RDOT), model.accelerations(u, v, r, d, n, ARRAY, np.asarray(track_cols[C.T]))))
     names = {"X_H": C.X_H, "X_P": C.X_P, "X_R": C.X_R, "Y_H": C.Y_H, "Y_R": C.Y_R, "N_H": C.N_H,
              "N_R": C.N_R, "thrust": C.THRUST}
-    for k, v_ in comp.items():
-        df[names.get(k, k)] = np.broadcast_to(v_, (len(df),)).astype(float)
+    for k, v_ in model.components(u, v, r, d, n).items():
+        out[names.get(k, k)] = np.broadcast_to(v_, u.shape).astype(float)
+    return out

@@ -67,9 +67,11 @@ def test_zigzag_overshoots_and_reversals(ship, amp, first):
     m = track_metrics(res.track, ship.L)
     assert m["first_direction"] == first and len(m["overshoot_deg"]) >= 2
     assert all(0 < o < 25 for o in m["overshoot_deg"])
-    # the simulator's reversal instants: heading change equals the switch angle there
+    # the simulator's reversal instants: heading change equals the switch angle there (heading
+    # between the 2 s samples from the cubic Hermite through psi and r, as the simulator locates it)
+    from scipy.interpolate import CubicHermiteSpline
     t_rev = res.track.meta.get("reversal_times_s")[0]
-    psi = np.interp(t_rev, df[C.T], np.degrees(df[C.PSI]))
+    psi = np.degrees(CubicHermiteSpline(df[C.T], df[C.PSI], df[C.R])(t_rev))
     assert abs(psi) == pytest.approx(amp, abs=1e-3)
 
 
@@ -82,9 +84,9 @@ def test_rudder_rate_limit(ship):
 def test_schedule_replay_reproduces_mmg_run(ship):
     """Replaying a zig-zag's own rudder and rps as a schedule reproduces it (rudder linear between
     0.5 s samples: the ramp corners are not on the grid, hence a small tolerance)."""
-    ref = simulate(ship, ZigZag(20)).track.data
+    ref = simulate(ship, ZigZag(20), dt=0.5).track.data
     sched = Schedule(tuple(ref[C.T]), tuple(ref[C.DELTA]), tuple(ref[C.N_PROP]))
-    rep = simulate(ship, sched).track.data
+    rep = simulate(ship, sched, dt=0.5).track.data
     assert np.max(np.hypot(rep[C.X] - ref[C.X], rep[C.Y] - ref[C.Y])) < 2.0   # m over ~950 s, ~7.5 km
     assert np.max(np.abs(np.degrees(rep[C.PSI] - ref[C.PSI]))) < 0.1
 

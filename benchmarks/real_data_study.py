@@ -1,0 +1,265 @@
+"""Real-data study: identification from noisy synthetic tracks and from the SIMMAN 2008 KVLCC2 tests.
+
+    python benchmarks/real_data_study.py            # full study (a few minutes)
+    python benchmarks/real_data_study.py --seeds 5  # quicker
+    python benchmarks/real_data_study.py --part b   # real data only
+
+(a) Synthetic.  MMG KVLCC2 full scale (engine.simulate, RK4 dt 0.5 s) zig-zags 10/10 and 20/20,
+    both sides (4 tracks), pass through engine.noise (RTK 0.02 m / 0.05 deg, DGPS 1 m / 0.3 deg,
+    1 Hz and 10 Hz, 20 seeds), RTS-smoothed (engine.smoothing, order 3, ML noise), h = 1 s, known
+    forces from the propeller/rudder models, lar35 term set.  Each fit predicts the 35 deg
+    starboard turning circle and the 10/10 and 20/20 zig-zags (starboard first) at the approach
+    speed and trim rps; errors against the MMG truth, mean +- std over the seeds.  A noise-free
+    fit (Richardson on the clean tracks) shows the error of the method itself, and a variant set
+    that adds the 35/35 zig-zags shows what larger-drift data do for the turning circle.
+    A smaller table compares smoothers on DGPS 1 Hz.
+(b) Real data.  Fit on HSVA zig-zags (model scale, ship kvlcc2_simman, h = 1/sqrt(45.714) s =
+    1 s full scale, RTS on the 20 Hz data), predict the four MARIN zig-zags, which are never
+    fitted, and the +-35 deg turning circles.  MARIN numbers are model-test values Froude-scaled to
+    full scale without scale-effect corrections, so the prediction is made at model scale with
+    the MARIN approach speed and rps Froude-scaled down (speed / sqrt(lambda), rps x sqrt(lambda));
+    angles are scale-free and lengths in L compare directly.  This is exactly equivalent to
+    Froude-scaling the fitted coefficients (same primed values) to kvlcc2_simman_full.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from engine import columns as C  # noqa: E402
+from engine.errors import InputError  # noqa: E402
+from engine.identify import FitSettings, fit, regression_data  # noqa: E402
+from engine.loaders import SIMMAN_SCALE, froude_scale_track, load_hsva, load_marin  # noqa: E402
+from engine.metrics import rudder_execute_time, track_metrics  # noqa: E402
+from engine.model import predict  # noqa: E402
+from engine.noise import NoiseModel  # noqa: E402
+from engine.ship import load_ship  # noqa: E402
+from engine.simulate import TurningCircle, ZigZag, simulate  # noqa: E402
+from engine.smoothing import smoothed_regression_data  # noqa: E402
+from engine.terms import preset  # noqa: E402
+
+DATA = ROOT / ".." / "shared" / "data" / "kvlcc2_simman2008"
+TERMS = preset("lar35")
+
+
+def _pm(a, fmt="{:+.2f}"):
+    a = np.asarray([v for v in a if v is not None and np.isfinite(v)], float)
+    if a.size == 0:
+        return "   n/a   "
+    return (fmt + " ± " + fmt.replace("+", "")).format(a.mean(), a.std())
+
+
+def _predict_figures(res, ship, speed=None, rps=None):
+    """(advance_L, TD_L, zz10 first OS, zz20 first OS) of a fit; None where it diverged."""
+    out = []
+    kw = {"dt": 0.5 / math.sqrt(ship.scale)}
+    if speed is not None:
+        kw.update(speed=speed, rps=rps)
+    r = predict(res, ship, TurningCircle(35, "starboard"), **kw)
+    if r.diverged:
+        out += [None, None]
+    else:
+        m = track_metrics(r.track, ship.L)
+        out += [m.get("advance_L"), m.get("tactical_diameter_L")]
+    for a in (10, 20):
+        r = predict(res, ship, ZigZag(a, first="starboard"), **kw)
+        if r.diverged:
+            out.append(None)
+            continue
+        try:
+            out.append(track_metrics(r.track, ship.L)["overshoot_deg"][0])
+        except (InputError, IndexError):
+            out.append(None)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# (a) synthetic
+# ------------------------------------------------------------------------------------------------
+def part_a(n_seeds: int):
+    ship = load_ship("kvlcc2")
+    sim = lambda m: simulate(ship, m, dt=0.5).track  # noqa: E731
+    base = [sim(ZigZag(10, first="starboard")), sim(ZigZag(10, first="port")),
+            sim(ZigZag(20, first="starboard")), sim(ZigZag(20, first="port"))]
+    big = [sim(ZigZag(35, first="starboard")), sim(ZigZag(35, first="port"))]
+    tc = track_metrics(sim(TurningCircle(35, "starboard")), ship.L)
+    truth = [tc["advance_L"], tc["tactical_diameter_L"],
+             track_metrics(sim(ZigZag(10)), ship.L)["overshoot_deg"][0],
+             track_metrics(sim(ZigZag(20)), ship.L)["overshoot_deg"][0]]
+    print("\n(a) Synthetic MMG KVLCC2 (full scale, 15.5 kn): fit lar35 on merged zig-zags, predict")
+    print(f"    truth: advance {truth[0]:.3f} L, tactical diameter {truth[1]:.3f} L, "
+          f"10/10 1st overshoot {truth[2]:.2f} deg, 20/20 1st overshoot {truth[3]:.2f} deg")
+    settings = FitSettings(h=1.0, known="model")
+
+    def errors(fig):
+        e = [None] * 4
+        for i in range(2):
+            if fig[i] is not None:
+                e[i] = 100.0 * (fig[i] - truth[i]) / truth[i]
+        for i in (2, 3):
+            if fig[i] is not None:
+                e[i] = fig[i] - truth[i]
+        return e
+
+    header = (f"    {'fit set / noise':34s} {'advance err %':>15s} {'tact. diam. err %':>17s} "
+              f"{'10/10 OS1 err deg':>18s} {'20/20 OS1 err deg':>18s} {'diverged':>8s} {'s/seed':>6s}")
+    for set_name, tracks in (("10/10+20/20 both sides", base), ("+ 35/35 both sides", base + big)):
+        print(f"\n    fit set: {set_name} ({len(tracks)} tracks)")
+        print(header)
+        clean = fit(tracks, ship, TERMS, settings)
+        e = errors(_predict_figures(clean, ship))
+        print(f"    {'noise-free (Richardson, no filter)':34s} " + " ".join(
+            f"{v:+{w}.2f}" if v is not None else f"{'n/a':>{w}}" for v, w in zip(e, (15, 17, 18, 18))))
+        for label, rate in (("rtk", 1.0), ("rtk", 10.0), ("dgps", 1.0), ("dgps", 10.0)):
+            t0 = time.time()
+            rows, fails = [], 0
+            for seed in range(n_seeds):
+                noisy = [NoiseModel.preset(label, rate_hz=rate, seed=1000 * seed + k).apply(tr)
+                         for k, tr in enumerate(tracks)]
+                data = smoothed_regression_data(noisy, ship, settings, method="rts")
+                res = fit(noisy, ship, TERMS, settings, data=data)
+                e = errors(_predict_figures(res, ship))
+                fails += any(v is None for v in e)
+                rows.append(e)
+            cols = list(zip(*rows))
+            el = (time.time() - t0) / n_seeds
+            print(f"    {label.upper() + f' {rate:g} Hz, RTS, {n_seeds} seeds':34s} {_pm(cols[0]):>15s} "
+                  f"{_pm(cols[1]):>17s} {_pm(cols[2]):>18s} {_pm(cols[3]):>18s} {fails:8d} {el:6.1f}")
+    # smoother comparison, DGPS 1 Hz
+    n_cmp = max(3, min(n_seeds, 5))
+    print(f"\n    smoother comparison, DGPS 1 Hz, set 10/10+20/20, {n_cmp} seeds (errors as above)")
+    print(header)
+    for method, kw in (("none", {}), ("ma", {"filter": "ma:5"}), ("savgol", {"filter": "savgol:21,3"}),
+                       ("rts", {})):
+        rows, fails = [], 0
+        t0 = time.time()
+        for seed in range(n_cmp):
+            noisy = [NoiseModel.preset("dgps", rate_hz=1.0, seed=1000 * seed + k).apply(tr)
+                     for k, tr in enumerate(base)]
+            try:
+                data = smoothed_regression_data(noisy, ship, settings, method=method, **kw)
+                res = fit(noisy, ship, TERMS, settings, data=data)
+                e = errors(_predict_figures(res, ship))
+            except InputError:
+                e = [None] * 4
+            fails += any(v is None for v in e)
+            rows.append(e)
+        cols = list(zip(*rows))
+        name = method + (":" + kw["filter"].split(":")[1] if kw else "")
+        print(f"    {name:34s} {_pm(cols[0]):>15s} {_pm(cols[1]):>17s} {_pm(cols[2]):>18s} "
+              f"{_pm(cols[3]):>18s} {fails:8d} {(time.time() - t0) / n_cmp:6.1f}")
+
+
+# ------------------------------------------------------------------------------------------------
+# (b) real data
+# ------------------------------------------------------------------------------------------------
+HSVA_SETS = {
+    "S1 10/10 P,S + 20/10 P,S": ["Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
+    "S2 all with switch >= 5 deg (10 runs)": ["Z_10_05", "Z_15_05", "Z_20_05", "Z_25_05", "Z_30_05", "Z_35_05",
+                                              "Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
+    "S3 all 13 runs": ["Z_05_01", "Z_10_01", "Z_15_01", "Z_10_05", "Z_15_05", "Z_20_05", "Z_25_05", "Z_30_05",
+                       "Z_35_05", "Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
+}
+MARIN = ["zz_-10", "zz_10", "zz_-20", "zz_20"]
+
+
+def _approach(track):
+    """Mean u and rps before the first rudder execute (first 5 s if the execute is earlier)."""
+    d = track.data
+    te = rudder_execute_time(d)
+    sel = d[C.T] <= max(te, d[C.T].iloc[0] + 5.0)
+    return float(d.loc[sel, C.U].mean()), float(d[C.N_PROP].mean())
+
+
+def part_b():
+    if not DATA.is_dir():
+        print("\n(b) skipped: data folder ../shared/data/kvlcc2_simman2008 not present")
+        return
+    ship = load_ship("kvlcc2_simman")
+    L = ship.L
+    hsva = {p.stem.split("KVLCC2_")[1]: load_hsva(p) for p in sorted(DATA.glob("HSVA_*.dat"))}
+    marin = {}
+    for key in MARIN:
+        full = load_marin(DATA / f"MARIN_FREE_KVLCC2_{key}_m.dat")
+        model = froude_scale_track(full, SIMMAN_SCALE, ship="kvlcc2_simman")
+        m = track_metrics(full, load_ship("kvlcc2_simman_full").L)
+        u0, n0 = _approach(model)
+        marin[key] = dict(track=model, measured=m["overshoot_deg"][:2], first=m["first_direction"],
+                          rudder=m["rudder_deg"], u0=u0, n0=n0)
+    u_app = float(np.mean([v["u0"] for v in marin.values()]))
+    n_app = float(np.mean([v["n0"] for v in marin.values()]))
+    print("\n(b) Real data: fit on HSVA (model scale), predict MARIN (never fitted)")
+    print(f"    MARIN approach, Froude-scaled to the model: u0 = {u_app:.4f} m/s, n = {n_app:.3f} rps "
+          f"(HSVA: 1.179 m/s, 10.23 rps); predictions use each file's own u0 and n")
+    for k, v in marin.items():
+        print(f"      MARIN {k:7s} first to {v['first']:9s} measured OS1/OS2 {v['measured'][0]:5.2f} / "
+              f"{v['measured'][1]:5.2f} deg  (u0 {v['u0']:.4f} m/s, n {v['n0']:.3f} rps)")
+    h = 1.0 / math.sqrt(SIMMAN_SCALE)
+    for known in ("model", "thrust"):
+        settings = FitSettings(h=h, known=known)
+        print(f"\n    known forces: {known!r}" + (" (measured thrust x (1 - t_P) for X_P, rudder model)"
+                                                  if known == "thrust" else " (propeller and rudder models)"))
+        print(f"    {'HSVA fit set':40s} {'MARIN':7s} {'OS1 pred':>8s} {'meas':>6s} {'err':>6s} "
+              f"{'OS2 pred':>8s} {'meas':>6s} {'err':>6s}")
+        for set_name, keys in HSVA_SETS.items():
+            tracks = [hsva[k] for k in keys]
+            t0 = time.time()
+            data = smoothed_regression_data(tracks, ship, settings, method="rts")
+            res = fit(tracks, ship, TERMS, settings, data=data)
+            r2 = [e.r2 for e in res.equations]
+            for key, v in marin.items():
+                r = predict(res, ship, ZigZag(v["rudder"], first=v["first"]), speed=v["u0"], rps=v["n0"],
+                            dt=0.5 / math.sqrt(SIMMAN_SCALE))
+                if r.diverged:
+                    print(f"    {set_name:40s} {key:7s} diverged: {r.reason}")
+                    continue
+                try:
+                    os_ = track_metrics(r.track, L)["overshoot_deg"]
+                except InputError as e:
+                    print(f"    {set_name:40s} {key:7s} no zig-zag metrics: {e}")
+                    continue
+                p1, p2 = (os_ + [float("nan")] * 2)[:2]
+                m1, m2 = v["measured"]
+                print(f"    {set_name:40s} {key:7s} {p1:8.2f} {m1:6.2f} {p1 - m1:+6.2f} {p2:8.2f} {m2:6.2f} "
+                      f"{p2 - m2:+6.2f}")
+            line = []
+            for side in ("starboard", "port"):
+                r = predict(res, ship, TurningCircle(35, side), speed=u_app, rps=n_app,
+                            dt=0.5 / math.sqrt(SIMMAN_SCALE))
+                if r.diverged:
+                    line.append(f"{side}: diverged ({r.reason})")
+                    continue
+                m = track_metrics(r.track, L)
+                f = lambda k: f"{m[k]:.2f}" if m.get(k) is not None else "n/a"  # noqa: E731
+                line.append(f"{side}: advance {f('advance_L')} L, transfer {f('transfer_L')} L, "
+                            f"tactical diameter {f('tactical_diameter_L')} L")
+            print(f"    {'':40s} 35 deg turning at the MARIN approach: " + "; ".join(line))
+            print(f"    {'':40s} R^2 X/Y/N = " + "/".join(f"{v:.3f}" if v is not None else "n/a" for v in r2)
+                  + f", {len(data)} rows, {time.time() - t0:.1f} s")
+    print("    reference (DESIGN §4, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical diameter "
+          "3.07-3.33 L")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--part", choices=("a", "b", "ab"), default="ab")
+    args = ap.parse_args(argv)
+    t0 = time.time()
+    if "a" in args.part:
+        part_a(args.seeds)
+    if "b" in args.part:
+        part_b()
+    print(f"\ntotal {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,132 @@
+"""The shipid browser dashboard (viser): one `Session` per connected browser.
+
+``main(host, port, tracks_dir, ship_name)`` is what ``shipid dashboard`` calls; it prints the URL
+and blocks until Ctrl-C.  `Dashboard(server, tracks, ship)` can be built in-process (tests,
+benchmarks): it registers the connect/disconnect callbacks, and `new_session(gui, scene)` builds
+a session on any GUI/scene API (``server.gui``/``server.scene`` work like ``client.gui``/``client.scene``).
+"""
+from __future__ import annotations
+
+import socket
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+from engine.errors import InputError
+from engine.ship import load_ship
+from engine.track import tracks_in_dir
+
+from .pipeline import ReferenceCache
+from .session import Session
+
+DEFAULT_TRACKS = Path(__file__).resolve().parents[1] / "sample_tracks"
+
+
+def limit_blas_threads() -> None:
+    """One BLAS thread: the regression matrices are tall and thin (thousands x <= 13), where a
+    multi-threaded OpenBLAS only adds wake-up latency spikes (measured 1 ms -> up to 90 ms per SVD
+    on 2 cores) next to the server's own threads.  Uses threadpoolctl when installed."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                                            # pragma: no cover
+        return
+    threadpool_limits(limits=1, user_api="blas")
+
+
+class Dashboard:
+    def __init__(self, server, tracks, ship, *, debounce: float = 0.05):
+        limit_blas_threads()
+        if not tracks:
+            raise InputError("the dashboard needs at least one track")
+        self.server, self.tracks, self.ship = server, list(tracks), ship
+        self.debounce = debounce
+        self.references = ReferenceCache(ship)       # MMG reference runs: shared, ship-only input
+        self.sessions: dict = {}                      # client_id -> Session
+        self._lock = threading.Lock()
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+
+    def new_session(self, gui, scene, client=None) -> Session:
+        return Session(gui, scene, self.ship, self.tracks, client=client, references=self.references,
+                       debounce=self.debounce)
+
+    def _on_connect(self, client) -> None:
+        try:
+            s = self.new_session(client.gui, client.scene, client=client)
+        except Exception as exc:                                   # noqa: BLE001 - keep the server up
+            traceback.print_exc()
+            try:
+                client.add_notification("Internal error", f"could not start the session: {exc}", color="red")
+            except Exception:
+                pass
+            return
+        with self._lock:
+            self.sessions[client.client_id] = s
+
+    def _on_disconnect(self, client) -> None:
+        with self._lock:
+            s = self.sessions.pop(client.client_id, None)
+        if s is not None:
+            s.close()
+
+    def wait_for_session(self, timeout: float = 30.0) -> Session:
+        """The first browser session (benchmarks / end-to-end tests)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                if self.sessions:
+                    return next(iter(self.sessions.values()))
+            time.sleep(0.05)
+        raise TimeoutError("no browser connected")
+
+
+def _urls(host: str, port: int) -> list[str]:
+    if host in ("0.0.0.0", "::", ""):
+        names = ["127.0.0.1"]
+        try:
+            names.append(socket.gethostbyname(socket.gethostname()))
+        except OSError:
+            pass
+        names.append(socket.gethostname())
+        return [f"http://{n}:{port}" for n in dict.fromkeys(names)]
+    return [f"http://{host}:{port}"]
+
+
+def load_inputs(tracks_dir, ship_name):
+    ship = load_ship(ship_name or "kvlcc2")
+    if tracks_dir is None and not DEFAULT_TRACKS.is_dir():
+        from engine.samples import sample_tracks
+        return ship, sample_tracks(ship_name or "kvlcc2")
+    return ship, tracks_in_dir(tracks_dir or DEFAULT_TRACKS)
+
+
+def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str = "kvlcc2"):
+    """Start the server (non-blocking); returns (server, dashboard)."""
+    import viser
+    ship, tracks = load_inputs(tracks_dir, ship_name)
+    server = viser.ViserServer(host=host, port=int(port), label="shipid", verbose=False)
+    dash = Dashboard(server, tracks, ship)
+    return server, dash
+
+
+def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str = "kvlcc2") -> None:
+    """Serve the dashboard, print its URL and block until Ctrl-C."""
+    server, dash = serve(host, port, tracks_dir, ship_name)
+    actual = server.get_port()
+    print(f"shipid dashboard: {len(dash.tracks)} track(s), ship {dash.ship.name}", flush=True)
+    for url in _urls(host, actual):
+        print(f"  open {url}", flush=True)
+    print("  (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("shipid dashboard: stopped", file=sys.stderr)
+    finally:
+        server.stop()
+
+
+if __name__ == "__main__":                                         # python -m dashboard.app [port]
+    main(port=int(sys.argv[1]) if len(sys.argv) > 1 else 8080)

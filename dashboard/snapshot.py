@@ -1,0 +1,121 @@
+"""PNG of the plan view: the browser's render of the 3-D view (``client.get_render``) with the
+legend, north arrow and scale bar drawn on top (scene labels are HTML overlays, not in the
+render).  Without a connected browser (or if it does not answer) the plan is rasterised here
+from the same geometry, so the export always works.
+"""
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from engine import columns as C
+
+from .scene import PRED_FILL, PRED_RGB, REF_FILL, REF_RGB, contour_polygons, nice_step
+
+
+def _font(size: int):
+    for name in ("DejaVuSans.ttf", "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"):
+        try:
+            return ImageFont.truetype(name, size)
+        except OSError:
+            continue
+    return ImageFont.load_default()
+
+
+def _overlay(img: Image.Image, names, m_per_px: float | None, note: str) -> Image.Image:
+    d = ImageDraw.Draw(img)
+    f, fs = _font(15), _font(12)
+    x0, y0 = 14, 12
+    w = 14 + max(d.textlength(n, font=f) for n in names) + 56
+    d.rectangle([x0 - 6, y0 - 6, x0 + w, y0 + 66], fill=(255, 255, 255), outline=(200, 200, 200))
+    for i, (n, rgb) in enumerate(zip(names, (REF_RGB, PRED_RGB))):
+        y = y0 + 10 + 22 * i
+        d.line([x0, y, x0 + 40, y], fill=rgb, width=4)
+        d.text((x0 + 48, y - 9), n, fill=(20, 20, 20), font=f)
+    d.text((x0, y0 + 48), note, fill=(90, 90, 90), font=fs)
+    # north arrow
+    W, H = img.size
+    ax, ay = W - 40, 30
+    d.polygon([(ax, ay - 16), (ax - 9, ay + 12), (ax, ay + 6), (ax + 9, ay + 12)], fill=(40, 40, 40))
+    d.text((ax - 5, ay + 14), "N", fill=(40, 40, 40), font=f)
+    if m_per_px and math.isfinite(m_per_px) and m_per_px > 0:
+        length = nice_step(m_per_px * W / 4, 1)
+        px = length / m_per_px
+        bx, by = W - 30 - px, H - 30
+        d.rectangle([bx - 8, by - 22, bx + px + 8, by + 8], fill=(255, 255, 255))
+        d.line([bx, by, bx + px, by], fill=(30, 30, 30), width=3)
+        d.line([bx, by - 6, bx, by + 4], fill=(30, 30, 30), width=2)
+        d.line([bx + px, by - 6, bx + px, by + 4], fill=(30, 30, 30), width=2)
+        d.text((bx + px / 2 - 20, by - 20), f"{length:g} m", fill=(30, 30, 30), font=fs)
+    return img
+
+
+def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 1000)) -> tuple[Image.Image, float]:
+    """Draw the plan (north up, equal scale) with PIL; returns (image, metres per pixel)."""
+    W, H = size
+    img = Image.new("RGB", size, (255, 255, 255))
+    d = ImageDraw.Draw(img)
+    es, ns = [], []
+    for df in (ref_df, pred_df):
+        if df is not None and len(df):
+            es += [df[C.Y].min(), df[C.Y].max()]
+            ns += [df[C.X].min(), df[C.X].max()]
+    if not es:
+        return img, 1.0
+    e0, e1, n0, n1 = min(es), max(es), min(ns), max(ns)
+    span = max((e1 - e0) / (W - 160), (n1 - n0) / (H - 200), 1e-6)
+    mpp = span * 1.0
+    ce, cn = (e0 + e1) / 2, (n0 + n1) / 2
+
+    def px(e, n):
+        return (W / 2 + (e - ce) / mpp, H / 2 + 40 - (n - cn) / mpp)
+
+    step = nice_step(max(e1 - e0, n1 - n0), 8)
+    for e in np.arange(math.floor((ce - W / 2 * mpp) / step) * step, ce + W / 2 * mpp, step):
+        x, _ = px(e, cn)
+        d.line([x, 0, x, H], fill=(225, 229, 233))
+        d.text((x + 2, H - 16), f"{e:.0f}", fill=(120, 120, 120), font=_font(11))
+    for n in np.arange(math.floor((cn - H / 2 * mpp) / step) * step, cn + H / 2 * mpp, step):
+        _, y = px(ce, n)
+        d.line([0, y, W, y], fill=(225, 229, 233))
+        d.text((2, y + 2), f"{n:.0f}", fill=(120, 120, 120), font=_font(11))
+    for df, rgb, fill in ((ref_df, REF_RGB, REF_FILL), (pred_df, PRED_RGB, PRED_FILL)):
+        if df is None or len(df) < 2:
+            continue
+        for poly in contour_polygons(df, L, B, interval):
+            d.polygon([px(e, n) for e, n in poly], fill=fill, outline=rgb)
+        pts = [px(e, n) for e, n in zip(df[C.Y].to_numpy()[::2], df[C.X].to_numpy()[::2])]
+        d.line(pts, fill=rgb, width=3)
+    return img, mpp
+
+
+def plan_png(session) -> bytes:
+    r = session.result
+    ref_df = r.reference.data if r is not None and r.reference is not None else None
+    pred_df = r.prediction.track.data if r is not None and r.prediction is not None else None
+    names = (r.reference_label if r is not None and r.reference_label else "reference", "prediction — fitted set")
+    iv = session.view.get("interval", 60.0)
+    note = f"ship contours every {iv:g} s · grid and axes in metres (x north, y east)"
+    img = None
+    client = session.client
+    if client is not None:
+        try:
+            cam = client.camera
+            w, h = int(cam.image_width), int(cam.image_height)
+            arr = client.get_render(height=h, width=w, transport_format="png", timeout=15.0)
+            rgba = Image.fromarray(np.asarray(arr, np.uint8))
+            img = Image.new("RGB", rgba.size, (255, 255, 255))
+            img.paste(rgba, mask=rgba.split()[3] if rgba.mode == "RGBA" else None)
+            dist = float(cam.position[2] - cam.look_at[2])
+            mpp = 2 * dist * math.tan(float(cam.fov) / 2) / img.size[1]
+        except Exception:                                  # no answer from the browser: rasterise
+            img = None
+    if img is None:
+        img, mpp = rasterise(ref_df, pred_df, session.ship.L, session.ship.particulars.B, iv)
+    img = _overlay(img, names, mpp, note)
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    return buf.getvalue()

@@ -1,0 +1,423 @@
+"""Smoothing of measured tracks for identification: a Kalman/RTS smoother of the kinematic states.
+
+The thesis' moving average and Savitzky-Golay filters live in engine.kinematics; this module adds
+the fixed-interval optimal smoother (Rauch-Tung-Striebel) of a per-channel kinematic model and the
+kinematics table built from its states.
+
+Model (per channel x, y and the unwrapped psi, independently)
+    State s = (f, f', f'') (``order`` = 3: constant acceleration, white jerk; order 2 = white
+    acceleration, order 4 = white snap), exact discretisation of the integrated white noise over
+    each (irregular) interval dt: s_{k+1} = F(dt) s_k + w_k, w_k ~ N(0, q Q1(dt)),
+    Q1_ij = dt^(2p-1-i-j) / ((2p-1-i-j) (p-1-i)! (p-1-j)!); measurement z_j = f(t_j) + e_j,
+    e_j ~ N(0, sigma^2); diffuse (flat) prior on the initial state.
+
+Solution (vectorised, O(n))
+    The RTS smoother's estimate is the minimiser of the joint negative log density, a quadratic
+    whose Hessian is block tridiagonal (p x p blocks): it is assembled with numpy and solved by a
+    banded Cholesky factorisation (scipy.linalg.cholesky_banded), O(n p^3), no Python loop over
+    samples.  Output times that carry no measurement (the uniform h-grid, missing samples) are
+    simply extra nodes, so irregular sampling, dropouts and resampling need no interpolation.
+    States are scaled by the median sample interval h0 (f, h0 f', h0^2 f'') for conditioning.
+
+Noise settings: no hand tuning (``noise=``)
+    'ml' (default): sigma and q by maximum (diffuse) marginal likelihood.  With lambda = q h0^(2p-1)
+    / sigma^2 the likelihood is profiled analytically over sigma^2 (sigma^2 = J(lambda) / (m - p),
+    J the minimised quadratic), and lambda is found by a coarse log-grid search and a bounded Brent
+    refinement; log|Hessian| comes from the Cholesky factor.
+    'diff': sigma from the high-order differences (sigma = 1.4826 MAD(Delta^(p+1) z) /
+    sqrt(C(2p+2, p+1)), robust to the signal when the sampling is fast), then q by ML given sigma.
+    Explicit ``sigma`` (and optionally ``q``) override both.
+    Both estimates are stored in the result (``sigma``, ``sigma_diff``) so a mismatch is visible.
+
+Which method to use: benchmarks/real_data_study.py and tests/test_noise_smoothing.py measure it.
+On a synthetic MMG KVLCC2 zig-zag with DGPS noise (1 m, 0.3 deg, 1 Hz) the RTS smoother
+('rts', order 3, noise 'ml') gives velocity/acceleration errors ~1-2 orders of magnitude below
+unsmoothed Richardson differentiation and below the thesis' moving average; it is the
+recommended default for measured data.  For clean simulator output use method 'none' (Richardson
+is exact to O(h^4) there and any smoothing only adds bias).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.linalg import cho_solve_banded, cholesky_banded, LinAlgError
+from scipy.optimize import minimize_scalar
+
+from . import columns as C
+from .errors import InputError
+from .kinematics import MIN_SAMPLES, body_kinematics, parse_filter
+from .track import Track
+
+__all__ = ["ChannelSmooth", "rts_smooth", "diff_noise_sigma", "smooth_states", "smoothed_kinematics",
+           "smoothed_track_kinematics", "smoothed_regression_data", "METHODS"]
+
+METHODS = ("rts", "savgol", "ma", "none")
+_COMPUTED = (C.T, C.X, C.Y, C.PSI, C.U, C.V, C.R, C.UDOT, C.VDOT, C.RDOT)
+
+
+@dataclass(frozen=True)
+class ChannelSmooth:
+    """Smoothed channel at the output times: value, first and second derivative (SI per second)."""
+    t: np.ndarray
+    value: np.ndarray
+    d1: np.ndarray
+    d2: np.ndarray
+    sigma: float            # measurement noise std used (estimated or given)
+    q: float                # white-noise spectral density of the order-th derivative
+    sigma_diff: float       # difference-based noise estimate (for comparison)
+    loglik: float           # profile log-likelihood (up to a constant) at the chosen settings
+    order: int
+    noise: str
+
+
+# ------------------------------------------------------------------------------------------------
+# noise estimate from differences
+# ------------------------------------------------------------------------------------------------
+def diff_noise_sigma(z, k: int = 4) -> float:
+    """Robust white-noise std from the k-th differences: 1.4826 MAD / sqrt(C(2k, k))."""
+    z = np.asarray(z, float)
+    if z.size < k + 3:
+        return 0.0
+    d = np.diff(z, k)
+    mad = np.median(np.abs(d - np.median(d)))
+    return float(1.4826 * mad / math.sqrt(math.comb(2 * k, k)))
+
+
+# ------------------------------------------------------------------------------------------------
+# the banded smoother
+# ------------------------------------------------------------------------------------------------
+def _unit_q(p: int) -> np.ndarray:
+    Q = np.empty((p, p))
+    for i in range(p):
+        for j in range(p):
+            e = 2 * p - 1 - i - j
+            Q[i, j] = 1.0 / (e * math.factorial(p - 1 - i) * math.factorial(p - 1 - j))
+    return Q
+
+
+class _Problem:
+    """Nodes, measurements and the lambda-independent parts of the banded system."""
+
+    def __init__(self, t_meas, z, t_out, order):
+        p = int(order)
+        self.p = p
+        t_meas = np.asarray(t_meas, float)
+        z = np.asarray(z, float)
+        steps = np.diff(t_meas)
+        pos = steps[steps > 0]
+        self.h0 = float(np.median(pos)) if pos.size else 1.0
+        allt = np.concatenate([t_meas, np.asarray(t_out, float)])
+        order_idx = np.argsort(allt, kind="stable")
+        st = allt[order_idx]
+        tol = 1e-9 * max(self.h0, 1e-300)
+        new = np.r_[True, np.diff(st) > tol]
+        node_of_sorted = np.cumsum(new) - 1
+        node = np.empty_like(node_of_sorted)
+        node[order_idx] = node_of_sorted
+        self.nodes_t = st[new]
+        self.M = int(self.nodes_t.size)
+        self.meas_node = node[: t_meas.size]
+        self.out_node = node[t_meas.size:]
+        self.m = int(z.size)
+        tau = np.diff(self.nodes_t) / self.h0
+        self.tau = tau
+        M = self.M
+        # measurement part
+        cnt = np.bincount(self.meas_node, minlength=M).astype(float)
+        bz = np.bincount(self.meas_node, weights=z, minlength=M)
+        self.cnt = cnt
+        self.b = np.zeros(M * p)
+        self.b[0::p] = bz
+        self.z = z
+        # process part (unit q): F_k, W_k = Q1(tau_k)^-1
+        K = M - 1
+        F = np.zeros((K, p, p))
+        for i in range(p):
+            for j in range(i, p):
+                F[:, i, j] = tau ** (j - i) / math.factorial(j - i)
+        Q1inv = np.linalg.inv(_unit_q(p))
+        dinv = tau[:, None] ** (-(p - 0.5 - np.arange(p)))[None, :]        # (K, p)
+        W = Q1inv[None, :, :] * dinv[:, :, None] * dinv[:, None, :]
+        FtW = np.einsum("kji,kjl->kil", F, W)                              # F^T W
+        self.F, self.W = F, W
+        self.D_proc = np.zeros((M, p, p))
+        self.D_proc[:-1] += np.einsum("kij,kjl->kil", FtW, F)              # F^T W F
+        self.D_proc[1:] += W
+        self.B = -FtW                                                        # block (k, k+1)
+        self.logdetQ1 = float(np.linalg.slogdet(_unit_q(p))[1] * K + p * p * np.sum(np.log(tau)))
+        self.u = 2 * p - 1
+
+    def banded(self, lam: float) -> np.ndarray:
+        p, M, u = self.p, self.M, self.u
+        N = p * M
+        ab = np.zeros((u + 1, N))
+        inv = 1.0 / lam
+        D = self.D_proc * inv
+        D[:, 0, 0] += self.cnt
+        ks = np.arange(M) * p
+        for a in range(p):
+            for b in range(a, p):
+                ab[u + a - b, ks + b] = D[:, a, b]
+        ks1 = np.arange(M - 1) * p
+        for a in range(p):
+            for b in range(p):
+                ab[u + a - b - p, ks1 + p + b] = self.B[:, a, b] * inv
+        return ab
+
+    def solve(self, lam: float):
+        ab = self.banded(lam)
+        try:
+            cb = cholesky_banded(ab, lower=False, check_finite=False)
+        except LinAlgError:
+            return None
+        s = cho_solve_banded((cb, False), self.b, check_finite=False)
+        J = max(self.misfit(s, lam), 1e-300)
+        logdet = 2.0 * float(np.sum(np.log(cb[self.u])))
+        return s, J, logdet
+
+    def misfit(self, s, lam):
+        """The minimised quadratic, computed from its terms (no cancellation)."""
+        S = s.reshape(self.M, self.p)
+        r = self.z - S[self.meas_node, 0]
+        d = S[1:] - np.einsum("kij,kj->ki", self.F, S[:-1])
+        proc = np.einsum("ki,kij,kj->", d, self.W, d)
+        return float(r @ r + proc / lam)
+
+    def objective(self, loglam: float, R: float | None = None) -> float:
+        """-2 log L (up to constants) profiled over sigma^2 (R None) or at fixed R."""
+        lam = math.exp(loglam)
+        out = self.solve(lam)
+        if out is None:
+            return float("inf")
+        s, J, logdet = out
+        p, m, M = self.p, self.m, self.M
+        if R is None:
+            return (m - p) * math.log(J / (m - p)) + p * (M - 1) * loglam + logdet
+        return (m - p) * math.log(R) + p * (M - 1) * loglam + logdet + J / R
+
+
+def _check_channel(t, z, what):
+    t = np.asarray(t, float)
+    z = np.asarray(z, float)
+    if t.ndim != 1 or z.shape != t.shape:
+        raise InputError(f"{what}: time and values must be one-dimensional of equal length")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(z))):
+        i = int(np.flatnonzero(~(np.isfinite(t) & np.isfinite(z)))[0])
+        raise InputError(f"{what}: non-finite value at row {i}")
+    if np.any(np.diff(t) <= 0):
+        i = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise InputError(f"{what}: time is not strictly increasing at row {i + 1}")
+    return t, z
+
+
+def rts_smooth(t, z, *, t_out=None, order: int = 3, noise: str = "ml", sigma: float | None = None,
+               q: float | None = None, what: str = "channel") -> ChannelSmooth:
+    """Optimal (RTS) smoothing of one channel z(t) with the integrated-white-noise model.
+
+    t, z: measurement times (strictly increasing, any spacing) and values; t_out: output times
+    (default t).  order: 2, 3 (default, constant acceleration) or 4.  noise: 'ml' or 'diff'
+    (module docstring); sigma (measurement std, same unit as z) and q (spectral density of the
+    order-th derivative, unit z^2 / s^(2 order - 1)) fix the settings instead.
+    Returns value, first and second derivative at t_out (d2 is zero for order 2)."""
+    if order not in (2, 3, 4):
+        raise InputError(f"smoother order must be 2, 3 or 4, got {order!r}")
+    if noise not in ("ml", "diff"):
+        raise InputError(f"noise must be 'ml' or 'diff', got {noise!r}")
+    t, z = _check_channel(t, z, what)
+    if t.size < max(order + 3, MIN_SAMPLES):
+        raise InputError(f"{what}: {t.size} samples; the smoother needs at least {max(order + 3, MIN_SAMPLES)}")
+    t_out = t if t_out is None else np.asarray(t_out, float)
+    # remove a least-squares polynomial of degree order-1 (in the null space of the process
+    # model, so the estimate is unchanged) for conditioning; added back with its derivatives
+    tc, ts = float(t.mean()), float(max(np.ptp(t), 1e-300)) / 2.0
+    trend = np.polynomial.polynomial.Polynomial.fit((t - tc) / ts, z, order - 1, domain=[-1, 1])
+    trend = np.polynomial.polynomial.Polynomial(trend.coef)
+    prob = _Problem(t, z - trend((t - tc) / ts), t_out, order)
+    p, h0 = prob.p, prob.h0
+    sd = diff_noise_sigma(z, p + 1)
+    if sigma is not None and not (math.isfinite(sigma) and sigma > 0):
+        raise InputError(f"{what}: sigma must be > 0, got {sigma!r}")
+    if q is not None and not (math.isfinite(q) and q > 0):
+        raise InputError(f"{what}: q must be > 0, got {q!r}")
+    R_fixed = sigma ** 2 if sigma is not None else (sd ** 2 if noise == "diff" else None)
+    if R_fixed is not None and R_fixed <= 0:
+        R_fixed = None                       # exact data: fall back to the profiled likelihood
+    scale_q = h0 ** (2 * p - 1)
+    if q is not None:                                  # fixed process noise (and R)
+        R = R_fixed if R_fixed is not None else (sd ** 2 if sd > 0 else 0.0)
+        if not R > 0:
+            raise InputError(f"{what}: give sigma together with q (the data look noise-free)")
+        loglam = math.log(q * scale_q / R)
+        obj = prob.objective(loglam, R)
+    else:
+        f = (lambda ll: prob.objective(ll, R_fixed))
+        grid = np.linspace(math.log(1e-14), math.log(1e6), 26)
+        vals = np.array([f(g) for g in grid])
+        if not np.any(np.isfinite(vals)):
+            raise InputError(f"{what}: the smoother could not be solved for any noise setting")
+        i = int(np.argmin(np.where(np.isfinite(vals), vals, np.inf)))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
+        loglam, obj = (float(res.x), float(res.fun)) if res.fun <= vals[i] else (float(grid[i]), float(vals[i]))
+    lam = math.exp(loglam)
+    s, J, _ = prob.solve(lam)
+    if q is None:
+        R = R_fixed if R_fixed is not None else J / (prob.m - p)
+    q_est = float(q) if q is not None else lam * R / scale_q
+    S = s.reshape(prob.M, p)[prob.out_node]
+    xo = (np.asarray(t_out, float) - tc) / ts
+    value = S[:, 0] + trend(xo)
+    d1 = S[:, 1] / h0 + trend.deriv(1)(xo) / ts
+    d2 = (S[:, 2] / h0 ** 2 if p >= 3 else 0.0) + (trend.deriv(2)(xo) / ts ** 2 if order >= 3 else 0.0)
+    d2 = np.broadcast_to(d2, value.shape).astype(float)
+    return ChannelSmooth(t=np.asarray(t_out, float), value=value, d1=d1, d2=d2, sigma=float(math.sqrt(R)),
+                         q=float(q_est), sigma_diff=sd, loglik=float(-0.5 * obj), order=p,
+                         noise="given" if (sigma is not None or q is not None) else noise)
+
+
+# ------------------------------------------------------------------------------------------------
+# kinematics from smoothed states
+# ------------------------------------------------------------------------------------------------
+def _out_grid(t, h):
+    duration = t[-1] - t[0]
+    n = int(math.floor(duration / h + 1e-9)) + 1
+    if n < MIN_SAMPLES:
+        raise InputError(f"only {n} samples at step h = {h:g} s over {duration:g} s; at least "
+                         f"{MIN_SAMPLES} are needed")
+    return t[0] + h * np.arange(n)
+
+
+def smooth_states(t, x, y, psi, h=None, *, order: int = 3, noise: str = "ml", sigma_pos=None,
+                  sigma_psi=None, q_pos=None, q_psi=None) -> pd.DataFrame:
+    """RTS-smoothed x, y, psi (unwrapped) and their first and second derivatives on the grid
+    t0 + k h (h None: at the measurement times).  Columns t_s, x_m, xdot_mps, xddot_mps2, y_m,
+    ydot_mps, yddot_mps2, psi_rad, r_radps, rdot_radps2; attrs carry the noise settings."""
+    t = np.asarray(t, float)
+    arrays = {}
+    for name, a in ((C.X, x), (C.Y, y), (C.PSI, psi)):
+        a = np.asarray(a, float)
+        if a.shape != t.shape:
+            raise InputError(f"t_s, x_m, y_m, psi_rad must have equal lengths ({t.size} vs {a.size} in {name})")
+        arrays[name] = a
+    t, _ = _check_channel(t, arrays[C.X], C.X)
+    if not np.all(np.isfinite(arrays[C.PSI])):
+        raise InputError(f"{C.PSI}: non-finite heading at row {int(np.flatnonzero(~np.isfinite(arrays[C.PSI]))[0])}")
+    psi_u = np.unwrap(arrays[C.PSI])
+    tg = t if h is None else _out_grid(t, float(h))
+    out = {C.T: tg}
+    info = {}
+    for name, z, sg, qq, key in ((C.X, arrays[C.X], sigma_pos, q_pos, "x"),
+                                 (C.Y, arrays[C.Y], sigma_pos, q_pos, "y"),
+                                 (C.PSI, psi_u, sigma_psi, q_psi, "psi")):
+        res = rts_smooth(t, z, t_out=tg, order=order, noise=noise, sigma=sg, q=qq, what=name)
+        d1n, d2n = {"x": ("xdot_mps", "xddot_mps2"), "y": ("ydot_mps", "yddot_mps2"),
+                    "psi": (C.R, C.RDOT)}[key]
+        out[name], out[d1n], out[d2n] = res.value, res.d1, res.d2
+        info[f"sigma_{key}"] = res.sigma
+        info[f"sigma_diff_{key}"] = res.sigma_diff
+        info[f"q_{key}"] = res.q
+    df = pd.DataFrame(out)
+    df.attrs.update(info)
+    return df
+
+
+def smoothed_kinematics(t, x, y, psi, h, method: str = "rts", *, filter=None, order: int = 3,
+                        noise: str = "ml", sigma_pos=None, sigma_psi=None, q_pos=None,
+                        q_psi=None) -> pd.DataFrame:
+    """Body-frame kinematics table with the columns of ``kinematics.body_kinematics``.
+
+    method 'rts': RTS smoother of x, y, psi (this module), states evaluated on the grid t0 + k h,
+    then eqs. 6.17-6.22 with the smoothed derivatives (no finite differences).  method 'savgol',
+    'ma', 'none': ``body_kinematics`` with ``filter`` (a FilterSpec or 'savgol:N,P' / 'ma:N';
+    default savgol:7,3 and ma:5) - Richardson differentiation of the filtered h-grid samples."""
+    if method not in METHODS:
+        raise InputError(f"smoothing method must be one of {', '.join(METHODS)}, got {method!r}")
+    h = float(h)
+    if not (math.isfinite(h) and h > 0):
+        raise InputError(f"differentiation step h must be > 0 s, got {h!r}")
+    if method != "rts":
+        spec = {"savgol": "savgol:7,3", "ma": "ma:5", "none": "none"}[method] if filter is None else filter
+        spec = parse_filter(spec)
+        if method != "none" and spec.kind != method:
+            raise InputError(f"filter '{spec}' does not match method '{method}'")
+        return body_kinematics(t, x, y, psi, h, spec)
+    st = smooth_states(t, x, y, psi, h, order=order, noise=noise, sigma_pos=sigma_pos,
+                       sigma_psi=sigma_psi, q_pos=q_pos, q_psi=q_psi)
+    ps, r = st[C.PSI].to_numpy(), st[C.R].to_numpy()
+    xd, yd = st["xdot_mps"].to_numpy(), st["ydot_mps"].to_numpy()
+    xdd, ydd = st["xddot_mps2"].to_numpy(), st["yddot_mps2"].to_numpy()
+    c, s = np.cos(ps), np.sin(ps)
+    out = pd.DataFrame({
+        C.T: st[C.T].to_numpy(), C.X: st[C.X].to_numpy(), C.Y: st[C.Y].to_numpy(), C.PSI: ps,
+        C.U: xd * c + yd * s, C.V: -xd * s + yd * c, C.R: r,
+        C.UDOT: xdd * c - xd * r * s + ydd * s + yd * r * c,
+        C.VDOT: -xdd * s - xd * r * c + ydd * c - yd * r * s,
+        C.RDOT: st[C.RDOT].to_numpy()})
+    out.attrs.update(st.attrs)
+    out.attrs["h_s"] = h
+    out.attrs["filter"] = f"rts:{order},{noise}"
+    return out
+
+
+def smoothed_track_kinematics(track: Track, h, method: str = "rts", **kw) -> pd.DataFrame:
+    """``smoothed_kinematics`` on a Track plus its other numeric columns (delta, n, thrust, ...)
+    linearly interpolated onto the output grid, like ``kinematics.track_kinematics``."""
+    df = track.data
+    for col in (C.T, C.X, C.Y, C.PSI):
+        if col not in df.columns:
+            raise InputError(f"track '{track.name}' has no column '{col}'")
+    try:
+        kin = smoothed_kinematics(df[C.T].to_numpy(float), df[C.X].to_numpy(float),
+                                  df[C.Y].to_numpy(float), df[C.PSI].to_numpy(float), h, method, **kw)
+    except InputError as e:
+        raise InputError(f"track '{track.name}': {e}") from None
+    t = df[C.T].to_numpy(float)
+    tg = kin[C.T].to_numpy()
+    extra = {}
+    for col in df.columns:
+        if col in _COMPUTED or not pd.api.types.is_numeric_dtype(df[col]):
+            continue
+        extra[col] = np.interp(tg, t, df[col].to_numpy(float))
+    attrs = dict(kin.attrs)
+    if extra:
+        kin = pd.concat([kin, pd.DataFrame(extra, index=kin.index)], axis=1)
+    kin.attrs.update(attrs)
+    kin.attrs["track"] = track.name
+    return kin
+
+
+def smoothed_regression_data(tracks: Sequence[Track], ship, settings=None, method: str = "rts",
+                             weights: Sequence[float] | None = None, trim_s: float = 0.0,
+                             **kw) -> pd.DataFrame:
+    """Like ``identify.regression_data`` with the kinematics of ``smoothed_track_kinematics``:
+    each track smoothed and differentiated separately, known forces added (settings.known),
+    rows stacked with 'track' and 'weight' columns.  ``trim_s`` drops that many seconds at both
+    ends of each track (edge samples are the least certain).  Pass the result as
+    ``identify.fit(..., data=...)``."""
+    from .identify import TRACK_COL, FitSettings, default_h, known_forces
+
+    settings = (settings or FitSettings()).validated()
+    if not tracks:
+        raise InputError("no tracks selected for the fit")
+    if weights is not None and len(weights) != len(tracks):
+        raise InputError(f"{len(weights)} weights given for {len(tracks)} tracks")
+    h = settings.h if settings.h is not None else default_h(ship)
+    parts = []
+    for i, tr in enumerate(tracks):
+        kin = smoothed_track_kinematics(tr, h, method, **kw)
+        if trim_s > 0:
+            t = kin[C.T].to_numpy()
+            keep = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s)
+            kin = kin.loc[keep].reset_index(drop=True)
+        kf = known_forces(kin, ship, settings.known, where=f"track '{tr.name}'")
+        df = pd.concat([kin, kf], axis=1)
+        df[TRACK_COL] = i
+        df["weight"] = 1.0 if weights is None else float(weights[i])
+        parts.append(df)
+    out = pd.concat(parts, ignore_index=True)
+    out.attrs.update(h_s=h, filter=f"{method}", tracks=tuple(t.name for t in tracks))
+    return out
