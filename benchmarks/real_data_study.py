@@ -44,7 +44,7 @@ from engine.noise import NoiseModel  # noqa: E402
 from engine.ship import load_ship  # noqa: E402
 from engine.simulate import TurningCircle, ZigZag, simulate  # noqa: E402
 from engine.smoothing import smoothed_regression_data  # noqa: E402
-from engine.terms import preset  # noqa: E402
+from engine.terms import TermSet, preset  # noqa: E402
 
 DATA = ROOT / ".." / "shared" / "data" / "kvlcc2_simman2008"
 TERMS = preset("lar35")
@@ -162,21 +162,36 @@ def part_a(n_seeds: int):
 # (b) real data
 # ------------------------------------------------------------------------------------------------
 HSVA_SETS = {
-    "S1 10/10 P,S + 20/10 P,S": ["Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
     "S2 all with switch >= 5 deg (10 runs)": ["Z_10_05", "Z_15_05", "Z_20_05", "Z_25_05", "Z_30_05", "Z_35_05",
                                               "Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
+    "S1 10/10 P,S + 20/10 P,S": ["Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
     "S3 all 13 runs": ["Z_05_01", "Z_10_01", "Z_15_01", "Z_10_05", "Z_15_05", "Z_20_05", "Z_25_05", "Z_30_05",
                        "Z_35_05", "Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S"],
 }
 MARIN = ["zz_-10", "zz_10", "zz_-20", "zz_20"]
+# HSVA runs re-simulated from their own approach (self-prediction, the selection criterion)
+HSVA_SELF = {"Z_10_10_P": (10, 10, "port"), "Z_10_10_S": (10, 10, "starboard"),
+             "Z_20_10_P": (20, 10, "port"), "Z_20_10_S": (20, 10, "starboard")}
 
 
 def _approach(track):
-    """Mean u and rps before the first rudder execute (first 5 s if the execute is earlier)."""
+    """Mean u over the approach before the first rudder execute (the first 5 s if the track starts
+    at the execute) and the mean rps."""
     d = track.data
     te = rudder_execute_time(d)
     sel = d[C.T] <= max(te, d[C.T].iloc[0] + 5.0)
     return float(d.loc[sel, C.U].mean()), float(d[C.N_PROP].mean())
+
+
+def _zz(res, ship, rudder, switch, first, u0, n0):
+    r = predict(res, ship, ZigZag(rudder, switch, first=first), speed=u0, rps=n0, dt=0.5 / math.sqrt(SIMMAN_SCALE))
+    if r.diverged:
+        return None, r.reason
+    try:
+        os_ = track_metrics(r.track, ship.L)["overshoot_deg"]
+    except InputError as e:
+        return None, str(e)
+    return (os_ + [float("nan")] * 2)[:2], ""
 
 
 def part_b():
@@ -186,66 +201,70 @@ def part_b():
     ship = load_ship("kvlcc2_simman")
     L = ship.L
     hsva = {p.stem.split("KVLCC2_")[1]: load_hsva(p) for p in sorted(DATA.glob("HSVA_*.dat"))}
+    hsva_meas = {k: track_metrics(hsva[k], L)["overshoot_deg"][:2] for k in HSVA_SELF}
     marin = {}
     for key in MARIN:
         full = load_marin(DATA / f"MARIN_FREE_KVLCC2_{key}_m.dat")
         model = froude_scale_track(full, SIMMAN_SCALE, ship="kvlcc2_simman")
         m = track_metrics(full, load_ship("kvlcc2_simman_full").L)
         u0, n0 = _approach(model)
-        marin[key] = dict(track=model, measured=m["overshoot_deg"][:2], first=m["first_direction"],
-                          rudder=m["rudder_deg"], u0=u0, n0=n0)
+        marin[key] = dict(measured=m["overshoot_deg"][:2], first=m["first_direction"],
+                          rudder=m["rudder_deg"], switch=m["switch_deg"], u0=u0, n0=n0)
     u_app = float(np.mean([v["u0"] for v in marin.values()]))
     n_app = float(np.mean([v["n0"] for v in marin.values()]))
-    print("\n(b) Real data: fit on HSVA (model scale), predict MARIN (never fitted)")
-    print(f"    MARIN approach, Froude-scaled to the model: u0 = {u_app:.4f} m/s, n = {n_app:.3f} rps "
-          f"(HSVA: 1.179 m/s, 10.23 rps); predictions use each file's own u0 and n")
+    print("\n(b) Real data: fit on HSVA (model scale, kvlcc2_simman), predict MARIN (never fitted)")
+    print(f"    MARIN approach Froude-scaled to the model: u0 = {u_app:.4f} m/s, n = {n_app:.3f} rps "
+          f"(HSVA 1.179 m/s, 10.23 rps); each prediction uses its file's own u0 and n")
     for k, v in marin.items():
         print(f"      MARIN {k:7s} first to {v['first']:9s} measured OS1/OS2 {v['measured'][0]:5.2f} / "
               f"{v['measured'][1]:5.2f} deg  (u0 {v['u0']:.4f} m/s, n {v['n0']:.3f} rps)")
     h = 1.0 / math.sqrt(SIMMAN_SCALE)
-    for known in ("model", "thrust"):
-        settings = FitSettings(h=h, known=known)
-        print(f"\n    known forces: {known!r}" + (" (measured thrust x (1 - t_P) for X_P, rudder model)"
-                                                  if known == "thrust" else " (propeller and rudder models)"))
-        print(f"    {'HSVA fit set':40s} {'MARIN':7s} {'OS1 pred':>8s} {'meas':>6s} {'err':>6s} "
-              f"{'OS2 pred':>8s} {'meas':>6s} {'err':>6s}")
-        for set_name, keys in HSVA_SETS.items():
-            tracks = [hsva[k] for k in keys]
-            t0 = time.time()
-            data = smoothed_regression_data(tracks, ship, settings, method="rts")
-            res = fit(tracks, ship, TERMS, settings, data=data)
-            r2 = [e.r2 for e in res.equations]
-            for key, v in marin.items():
-                r = predict(res, ship, ZigZag(v["rudder"], first=v["first"]), speed=v["u0"], rps=v["n0"],
-                            dt=0.5 / math.sqrt(SIMMAN_SCALE))
-                if r.diverged:
-                    print(f"    {set_name:40s} {key:7s} diverged: {r.reason}")
-                    continue
-                try:
-                    os_ = track_metrics(r.track, L)["overshoot_deg"]
-                except InputError as e:
-                    print(f"    {set_name:40s} {key:7s} no zig-zag metrics: {e}")
-                    continue
-                p1, p2 = (os_ + [float("nan")] * 2)[:2]
-                m1, m2 = v["measured"]
-                print(f"    {set_name:40s} {key:7s} {p1:8.2f} {m1:6.2f} {p1 - m1:+6.2f} {p2:8.2f} {m2:6.2f} "
-                      f"{p2 - m2:+6.2f}")
+    settings = FitSettings(h=h, known="model")
+    added = {"Xudot": -ship.mass.m_x, "Yvdot": -ship.mass.m_y, "Nrdot": -ship.mass.J_z}
+    lar = TERMS
+    variants = [("lar35, all free", lar, None),
+                ("lar35, added masses fixed (MMG)", lar, added),
+                ("lar35 + Yuu, Nuu, added masses fixed", TermSet.from_names(list(lar.names) + ["Yuu", "Nuu"],
+                                                                             name="lar35+bias"), added)]
+    cache = {}
+    for set_name, keys in HSVA_SETS.items():
+        tracks = [hsva[k] for k in keys]
+        cache[set_name] = (tracks, smoothed_regression_data(tracks, ship, settings, method="rts"))
+    for set_name, (tracks, data) in cache.items():
+        print(f"\n    HSVA fit set {set_name}; RTS on 20 Hz, h = {h:.4f} s, known forces from the models")
+        print(f"    {'terms':38s} {'HSVA self-prediction OS1/OS2 err (deg)':>44s} | "
+              f"{'MARIN prediction OS1/OS2 err (deg)':>46s}")
+        print(f"    {'':38s} " + " ".join(f"{k[2:]:>10s}" for k in HSVA_SELF) + "   | "
+              + " ".join(f"{k:>11s}" for k in MARIN))
+        for vname, ts, fx in variants:
+            res = fit(tracks, ship, ts, settings, data=data, fixed=fx)
+            cells = []
+            for k, (a, sw, first) in HSVA_SELF.items():
+                os_, why = _zz(res, ship, a, sw, first, 1.179, 10.23)
+                me = hsva_meas[k]
+                cells.append("  diverged" if os_ is None else f"{os_[0] - me[0]:+5.1f}/{os_[1] - me[1]:+4.1f}")
+            cells.append("  |")
+            for k, v in marin.items():
+                os_, why = _zz(res, ship, v["rudder"], v["switch"], v["first"], v["u0"], v["n0"])
+                me = v["measured"]
+                cells.append("   diverged" if os_ is None else f"{os_[0] - me[0]:+6.1f}/{os_[1] - me[1]:+4.1f}")
+            print(f"    {vname:38s} " + " ".join(cells))
             line = []
             for side in ("starboard", "port"):
                 r = predict(res, ship, TurningCircle(35, side), speed=u_app, rps=n_app,
                             dt=0.5 / math.sqrt(SIMMAN_SCALE))
                 if r.diverged:
-                    line.append(f"{side}: diverged ({r.reason})")
+                    line.append(f"{side}: diverged at t = {r.t_stop:.1f} s")
                     continue
                 m = track_metrics(r.track, L)
                 f = lambda k: f"{m[k]:.2f}" if m.get(k) is not None else "n/a"  # noqa: E731
-                line.append(f"{side}: advance {f('advance_L')} L, transfer {f('transfer_L')} L, "
-                            f"tactical diameter {f('tactical_diameter_L')} L")
-            print(f"    {'':40s} 35 deg turning at the MARIN approach: " + "; ".join(line))
-            print(f"    {'':40s} R^2 X/Y/N = " + "/".join(f"{v:.3f}" if v is not None else "n/a" for v in r2)
-                  + f", {len(data)} rows, {time.time() - t0:.1f} s")
-    print("    reference (DESIGN §4, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical diameter "
-          "3.07-3.33 L")
+                line.append(f"{side[:4]}: A {f('advance_L')}, Tr {f('transfer_L')}, TD {f('tactical_diameter_L')}")
+            r2 = "/".join(f"{e.r2:.3f}" if e.r2 is not None else "n/a" for e in res.equations)
+            print(f"    {'':38s} 35 deg turn (L): " + "; ".join(line) + f"   R^2 X/Y/N {r2}")
+    print("\n    measured: HSVA " + ", ".join(f"{k[2:]} {v[0]:.2f}/{v[1]:.2f}" for k, v in hsva_meas.items())
+          + "; MARIN " + ", ".join(f"{k} {v['measured'][0]:.2f}/{v['measured'][1]:.2f}" for k, v in marin.items()))
+    print("    reference 35 deg turn (DESIGN §4, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical "
+          "diameter 3.07-3.33 L")
 
 
 def main(argv=None):

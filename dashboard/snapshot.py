@@ -92,6 +92,22 @@ def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 
     return img, mpp
 
 
+RENDER_FAR = 1000.0   # viser 1.1's get_render camera has hard-wired near = 0.01, far = 1000 (scene units)
+
+
+def render_pose(look_at, height: float, fov: float) -> dict:
+    """Straight-down camera for ``get_render`` with the same ground footprint as a camera at
+    `height` with field of view `fov`, but inside the render camera's far plane: a plane parallel
+    to the image is imaged without distortion at any focal length, so a closer camera with a wider
+    angle gives the same picture.  wxyz (0, 1, 0, 0): OpenCV camera looking down -Z, image up = +Y
+    (north)."""
+    d = min(max(height, 1.0), 0.9 * RENDER_FAR)
+    half = math.tan(fov / 2) * max(height, 1.0)
+    fov_r = min(2 * math.atan(half / d), math.radians(170.0))
+    cx, cy, cz = (float(v) for v in look_at)
+    return dict(position=(cx, cy, cz + d), wxyz=(0.0, 1.0, 0.0, 0.0), fov=fov_r)
+
+
 def plan_png(session) -> bytes:
     r = session.result
     ref_df = r.reference.data if r is not None and r.reference is not None else None
@@ -105,12 +121,10 @@ def plan_png(session) -> bytes:
         try:
             cam = client.camera
             w, h = int(cam.image_width), int(cam.image_height)
-            arr = client.get_render(height=h, width=w, transport_format="png", timeout=15.0)
-            rgba = Image.fromarray(np.asarray(arr, np.uint8))
-            img = Image.new("RGB", rgba.size, (255, 255, 255))
-            img.paste(rgba, mask=rgba.split()[3] if rgba.mode == "RGBA" else None)
-            dist = float(cam.position[2] - cam.look_at[2])
-            mpp = 2 * dist * math.tan(float(cam.fov) / 2) / img.size[1]
+            pose = render_pose(cam.look_at, float(cam.position[2] - cam.look_at[2]), float(cam.fov))
+            arr = client.get_render(height=h, width=w, transport_format="jpeg", timeout=15.0, **pose)
+            img = Image.fromarray(np.asarray(arr, np.uint8)).convert("RGB")
+            mpp = 2 * float(cam.position[2] - cam.look_at[2]) * math.tan(float(cam.fov) / 2) / img.size[1]
         except Exception:                                  # no answer from the browser: rasterise
             img = None
     if img is None:

@@ -13,6 +13,7 @@ Set SHIPID_NO_NUMBA=1 to force the Python loop.
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -37,6 +38,7 @@ _NAMES = ("L", "d", "rho", "m", "mx", "my", "IzJz", "xG", "D_P", "t_P", "w_P0", 
 IDX = {n: i for i, n in enumerate(_NAMES)}
 
 
+@functools.lru_cache(maxsize=64)
 def pack_ship(ship) -> np.ndarray:
     p, m, pr, rd, h = ship.particulars, ship.mass, ship.propeller, ship.rudder, ship.hull
     vals = dict(L=p.L_pp, d=p.d, rho=p.rho, m=m.m, mx=m.m_x, my=m.m_y, IzJz=ship.I_z + m.J_z, xG=p.x_G,
@@ -47,7 +49,9 @@ def pack_ship(ship) -> np.ndarray:
     for f in ("R0", "X_vv", "X_vr", "X_rr", "X_vvvv", "Y_v", "Y_r", "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr",
               "N_v", "N_r", "N_vvv", "N_vvr", "N_vrr", "N_rrr"):
         vals[f] = getattr(h, f) if h is not None else 0.0
-    return np.array([vals[n] for n in _NAMES], dtype=np.float64)
+    out = np.array([vals[n] for n in _NAMES], dtype=np.float64)
+    out.setflags(write=False)
+    return out
 
 
 # ---- forces ---------------------------------------------------------------------------------

@@ -125,13 +125,16 @@ class MMGModel:
         (I_zG + x_G^2 m + J_z) rdot + x_G m (vdot + u r) = N
         Floats with ops=MATH (integrator), numpy arrays with ops=ARRAY; t (s) is unused here.
         """
-        s = self.ship
-        m, mx, my, xG = s.mass.m, s.mass.m_x, s.mass.m_y, s.particulars.x_G
         X_H, Y_H, N_H = self.hull(u, v, r, ops)
         X_P, X_R, Y_R, N_R, _ = self.propeller_rudder(u, v, r, delta, n, ops)
-        FX = X_H + X_P + X_R + (m + my) * v * r + xG * m * r * r
-        FY = Y_H + Y_R - (m + mx) * u * r
-        FN = N_H + N_R - xG * m * u * r
+        return self._solve(u, v, r, X_H + X_P + X_R, Y_H + Y_R, N_H + N_R)
+
+    def _solve(self, u, v, r, X, Y, N):
+        s = self.ship
+        m, mx, my, xG = s.mass.m, s.mass.m_x, s.mass.m_y, s.particulars.x_G
+        FX = X + (m + my) * v * r + xG * m * r * r
+        FY = Y - (m + mx) * u * r
+        FN = N - xG * m * u * r
         a11, a12, a22 = m + my, xG * m, s.I_z + s.mass.J_z
         det = a11 * a22 - a12 * a12
         return FX / (m + mx), (a22 * FY - a12 * FN) / det, (a11 * FN - a12 * FY) / det
@@ -142,6 +145,13 @@ class MMGModel:
         X_H, Y_H, N_H = self.hull(u, v, r, ARRAY)
         X_P, X_R, Y_R, N_R, T = self.propeller_rudder(u, v, r, delta, n, ARRAY)
         return dict(X_H=X_H, X_P=X_P, X_R=X_R, Y_H=Y_H, Y_R=Y_R, N_H=N_H, N_R=N_R, thrust=T)
+
+    def evaluate(self, u, v, r, delta, n, t=0.0):
+        """Arrays: (accelerations, components) with each force evaluated once."""
+        c = self.components(u, v, r, delta, n)
+        acc = self._solve(np.asarray(u, float), np.asarray(v, float), np.asarray(r, float),
+                          c["X_H"] + c["X_P"] + c["X_R"], c["Y_H"] + c["Y_R"], c["N_H"] + c["N_R"])
+        return acc, c
 
 
 @functools.lru_cache(maxsize=256)

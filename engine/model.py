@@ -111,11 +111,14 @@ class FittedModel:
         return tuple(self._sum(p, vals) for p in self._poly)
 
     def accelerations(self, u, v, r, delta, n, ops=MATH, t=0.0):
-        m, xG = self.ship.mass.m, self._xG
         X, Y, N = self.hull(u, v, r, ops)
         if self.propeller_rudder:
             X_P, X_R, Y_R, N_R, _ = self._mmg.propeller_rudder(u, v, r, delta, n, ops)
             X, Y, N = X + X_P + X_R, Y + Y_R, N + N_R
+        return self._solve(u, v, r, X, Y, N, t)
+
+    def _solve(self, u, v, r, X, Y, N, t):
+        m, xG = self.ship.mass.m, self._xG
         if self.external is not None:
             eX, eY, eN = self.external(t)
             X, Y, N = X + eX, Y + eY, N + eN
@@ -137,6 +140,13 @@ class FittedModel:
         else:
             X_P = X_R = Y_R = N_R = T = z
         return dict(X_H=X_H, X_P=X_P, X_R=X_R, Y_H=Y_H, Y_R=Y_R, N_H=N_H, N_R=N_R, thrust=T)
+
+    def evaluate(self, u, v, r, delta, n, t=0.0):
+        """Arrays: (accelerations, components) with each force evaluated once."""
+        c = self.components(u, v, r, delta, n)
+        u, v, r = (np.asarray(a, float) for a in (u, v, r))
+        acc = self._solve(u, v, r, c["X_H"] + c["X_P"] + c["X_R"], c["Y_H"] + c["Y_R"], c["N_H"] + c["N_R"], t)
+        return acc, c
 
 
 def predict(result, ship: Ship, manoeuvre, **kw) -> SimResult:

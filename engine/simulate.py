@@ -373,7 +373,8 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     cols.update(zip((C.X, C.Y, C.PSI, C.U, C.V, C.R), arr.T))
     cols[C.DELTA], cols[C.N_PROP] = deltas, ns
     cols.update(model_columns(cols, model))
-    df = pd.DataFrame(cols)
+    names = list(cols)
+    df = pd.DataFrame(np.column_stack([cols[k] for k in names]), columns=names)  # one block: fast
     if "reversal_times_s" in extra:
         extra["reversal_times_s"] = tuple(round(x, 9) for x in extra["reversal_times_s"])
     extra.update({"dt_s": dt, "method": method, "approach_speed_mps": U0, "rps": rps})
@@ -400,9 +401,14 @@ def default_dt(ship: Ship, speed: float | None = None) -> float:
 def model_columns(track_cols, model) -> dict:
     """Accelerations and force components of `model` evaluated on a track's states (column arrays)."""
     u, v, r, d, n = (np.asarray(track_cols[c], float) for c in (C.U, C.V, C.R, C.DELTA, C.N_PROP))
-    out = dict(zip((C.UDOT, C.VDOT, C.RDOT), model.accelerations(u, v, r, d, n, ARRAY, np.asarray(track_cols[C.T]))))
+    t = np.asarray(track_cols[C.T])
+    if hasattr(model, "evaluate"):
+        acc, comp = model.evaluate(u, v, r, d, n, t)
+    else:
+        acc, comp = model.accelerations(u, v, r, d, n, ARRAY, t), model.components(u, v, r, d, n)
+    out = dict(zip((C.UDOT, C.VDOT, C.RDOT), acc))
     names = {"X_H": C.X_H, "X_P": C.X_P, "X_R": C.X_R, "Y_H": C.Y_H, "Y_R": C.Y_R, "N_H": C.N_H,
              "N_R": C.N_R, "thrust": C.THRUST}
-    for k, v_ in model.components(u, v, r, d, n).items():
+    for k, v_ in comp.items():
         out[names.get(k, k)] = np.broadcast_to(v_, u.shape).astype(float)
     return out

@@ -15,8 +15,9 @@ Solution (vectorised, O(n))
     The RTS smoother's estimate is the minimiser of the joint negative log density, a quadratic
     whose Hessian is block tridiagonal (p x p blocks): it is assembled with numpy and solved by a
     banded Cholesky factorisation (scipy.linalg.cholesky_banded), O(n p^3), no Python loop over
-    samples.  Output times that carry no measurement (the uniform h-grid, missing samples) are
-    simply extra nodes, so irregular sampling, dropouts and resampling need no interpolation.
+    samples.  Irregular sampling and dropouts need nothing special (each interval has its own
+    F and Q); the states at output times between samples (the uniform h-grid) are the exact
+    conditional means of the Gauss-Markov process given the two bracketing smoothed states.
     States are scaled by the median sample interval h0 (f, h0 f', h0^2 f'') for conditioning.
 
 Noise settings: no hand tuning (``noise=``)
@@ -99,10 +100,25 @@ def _unit_q(p: int) -> np.ndarray:
     return Q
 
 
+def _transition(tau, p):
+    tau = np.asarray(tau, float)
+    F = np.zeros(tau.shape + (p, p))
+    for i in range(p):
+        for j in range(i, p):
+            F[..., i, j] = tau ** (j - i) / math.factorial(j - i)
+    return F
+
+
+def _unit_q_tau(tau, p):
+    tau = np.asarray(tau, float)
+    e = 2 * p - 1 - np.add.outer(np.arange(p), np.arange(p))
+    return _unit_q(p)[None] * tau[:, None, None] ** e[None]
+
+
 class _Problem:
     """Nodes, measurements and the lambda-independent parts of the banded system."""
 
-    def __init__(self, t_meas, z, t_out, order):
+    def __init__(self, t_meas, z, order):
         p = int(order)
         self.p = p
         t_meas = np.asarray(t_meas, float)
@@ -110,18 +126,11 @@ class _Problem:
         steps = np.diff(t_meas)
         pos = steps[steps > 0]
         self.h0 = float(np.median(pos)) if pos.size else 1.0
-        allt = np.concatenate([t_meas, np.asarray(t_out, float)])
-        order_idx = np.argsort(allt, kind="stable")
-        st = allt[order_idx]
-        tol = 1e-9 * max(self.h0, 1e-300)
-        new = np.r_[True, np.diff(st) > tol]
-        node_of_sorted = np.cumsum(new) - 1
-        node = np.empty_like(node_of_sorted)
-        node[order_idx] = node_of_sorted
-        self.nodes_t = st[new]
+        # nodes = measurement times; stamps closer than 1e-6 h0 share a node (conditioning)
+        new = np.r_[True, np.diff(t_meas) > 1e-6 * self.h0]
+        self.meas_node = np.cumsum(new) - 1
+        self.nodes_t = t_meas[new]
         self.M = int(self.nodes_t.size)
-        self.meas_node = node[: t_meas.size]
-        self.out_node = node[t_meas.size:]
         self.m = int(z.size)
         tau = np.diff(self.nodes_t) / self.h0
         self.tau = tau
@@ -135,10 +144,7 @@ class _Problem:
         self.z = z
         # process part (unit q): F_k, W_k = Q1(tau_k)^-1
         K = M - 1
-        F = np.zeros((K, p, p))
-        for i in range(p):
-            for j in range(i, p):
-                F[:, i, j] = tau ** (j - i) / math.factorial(j - i)
+        F = _transition(tau, p)
         Q1inv = np.linalg.inv(_unit_q(p))
         dinv = tau[:, None] ** (-(p - 0.5 - np.arange(p)))[None, :]        # (K, p)
         W = Q1inv[None, :, :] * dinv[:, :, None] * dinv[:, None, :]
@@ -178,6 +184,29 @@ class _Problem:
         J = max(self.misfit(s, lam), 1e-300)
         logdet = 2.0 * float(np.sum(np.log(cb[self.u])))
         return s, J, logdet
+
+    def at(self, s, t_out):
+        """Smoothed states at arbitrary times: exact conditional mean of the Gauss-Markov process
+        between the two bracketing nodes, F(d) s_k + Q(d) F(D-d)^T Q(D)^-1 (s_k+1 - F(D) s_k)
+        (d = t - t_k, D = t_k+1 - t_k; q cancels), prediction F(d) s beyond the ends."""
+        p = self.p
+        S = s.reshape(self.M, p)
+        tn = self.nodes_t
+        t_out = np.asarray(t_out, float)
+        k = np.clip(np.searchsorted(tn, t_out, side="right") - 1, 0, self.M - 1)
+        d = (t_out - tn[k]) / self.h0
+        out = np.einsum("kij,kj->ki", _transition(d, p), S[k])
+        inner = (k < self.M - 1) & (d > 0)
+        if np.any(inner):
+            ki, di = k[inner], d[inner]
+            D = self.tau[ki]
+            Fd = _transition(D - di, p)
+            Qd = _unit_q_tau(di, p)
+            QDinv = self.W[ki]
+            resid = S[ki + 1] - np.einsum("kij,kj->ki", self.F[ki], S[ki])
+            G = np.einsum("kij,klj,klm->kim", Qd, Fd, QDinv)         # Q(d) F(D-d)^T Q(D)^-1
+            out[inner] += np.einsum("kij,kj->ki", G, resid)
+        return out
 
     def misfit(self, s, lam):
         """The minimised quadratic, computed from its terms (no cancellation)."""
@@ -236,7 +265,7 @@ def rts_smooth(t, z, *, t_out=None, order: int = 3, noise: str = "ml", sigma: fl
     tc, ts = float(t.mean()), float(max(np.ptp(t), 1e-300)) / 2.0
     trend = np.polynomial.polynomial.Polynomial.fit((t - tc) / ts, z, order - 1, domain=[-1, 1])
     trend = np.polynomial.polynomial.Polynomial(trend.coef)
-    prob = _Problem(t, z - trend((t - tc) / ts), t_out, order)
+    prob = _Problem(t, z - trend((t - tc) / ts), order)
     p, h0 = prob.p, prob.h0
     sd = diff_noise_sigma(z, p + 1)
     if sigma is not None and not (math.isfinite(sigma) and sigma > 0):
@@ -268,7 +297,7 @@ def rts_smooth(t, z, *, t_out=None, order: int = 3, noise: str = "ml", sigma: fl
     if q is None:
         R = R_fixed if R_fixed is not None else J / (prob.m - p)
     q_est = float(q) if q is not None else lam * R / scale_q
-    S = s.reshape(prob.M, p)[prob.out_node]
+    S = prob.at(s, t_out)
     xo = (np.asarray(t_out, float) - tc) / ts
     value = S[:, 0] + trend(xo)
     d1 = S[:, 1] / h0 + trend.deriv(1)(xo) / ts

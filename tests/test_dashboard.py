@@ -17,6 +17,7 @@ viser = pytest.importorskip("viser")
 
 from engine.coeffile import from_dict
 from engine.simulate import SimResult
+from engine.terms import display_name
 from engine.track import write_track
 
 from dashboard import app as app_mod
@@ -173,7 +174,8 @@ def test_two_sessions_keep_separate_state(dash):
         assert a.wait_idle(10) and b.wait_idle(10)
         assert "Nrdot" not in a.result.fit.names and "Nrdot" in b.result.fit.names
         assert dict(a.result.fit.provenance)["h_s"] == 1.0 and dict(b.result.fit.provenance)["h_s"] == 2.0
-        assert "N<sub>ṙ</sub>" not in a.figures["coefficients"] and "N<sub>ṙ</sub>" in b.figures["coefficients"]
+        nrdot = display_name("Nrdot", "html")
+        assert nrdot not in a.figures["coefficients"] and nrdot in b.figures["coefficients"]
         assert a.settings is not b.settings and a.tracks is not b.tracks
         assert a.plan.p != b.plan.p                          # own scene nodes
     finally:
@@ -217,9 +219,15 @@ def test_upload_validates_and_adds_a_track(session, tmp_path):
     assert session.notifications[-1][0] == "Upload rejected"
     tr = session.tracks["zigzag_10_10_port"]
     path = write_track(tr, tmp_path / "my_trial.csv")
-    from viser._gui_handles import UploadedFile
-    session.controls.upload.value = UploadedFile("my_trial.csv", path.read_bytes())   # as a browser upload
-    name = "zigzag_10_10_port_2"                            # the name is taken: made unique
+    from viser._gui_handles import GuiEvent, UploadedFile
+    up = session.controls.upload                             # what viser does when a browser uploads:
+    for _ in range(2):
+        up._impl.value = UploadedFile("my_trial.csv", path.read_bytes())
+        for cb in up._impl.update_cb:
+            cb(GuiEvent(client=None, client_id=None, target=up))
+    assert "my_trial" in session.tracks
+    name = "my_trial_2"                                      # the second upload gets a unique name
+    assert "Track: my_trial_2" in session.controls.manoeuvre.options
     assert name in session.tracks and session.tracks[name].meta.source.startswith("upload")
     assert name in session.controls.track_boxes
     session.controls.track_boxes[name].value = True
