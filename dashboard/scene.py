@@ -149,6 +149,7 @@ class PlanView:
         self.markers = {}
         self.time_label = None
         self._grid_key = None
+        self._labels: dict = {}
         self._legend = ("reference", "prediction", "")
         self.interval = 60.0
         outline = hull_outline(self.L, self.B)
@@ -217,7 +218,7 @@ class PlanView:
         x0, y0, dx, dy = self._legend_xy()
         pos = (x0, y0 + dy, 4.0)
         if self.time_label is None:
-            self.time_label = sc.add_label(f"{p}/legend/time", f"t = {t:.0f} s", position=pos,
+            self.time_label = self._label(f"{p}/legend/time", f"t = {t:.0f} s", position=pos,
                                            anchor="center-left", font_screen_scale=1.05)
         else:
             self.time_label.text = f"t = {t:.0f} s"
@@ -243,21 +244,22 @@ class PlanView:
         # coordinate labels just outside the data box (inside the camera view), at section lines
         if getattr(self, "_axes", None) is not None:
             self._axes.remove()                      # drops the old labels with it
+            self._labels = {k: v for k, v in self._labels.items() if not k.startswith(f"{p}/axes/")}
         self._axes = sc.add_frame(f"{p}/axes", show_axes=False)
         le, ln = e0 - 0.06 * span, n0 - 0.06 * span
         i = 0
         for e in np.arange(math.ceil(le / step) * step, e1 + 0.1 * span, step):
-            sc.add_label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, ln, 0.5), anchor="top-center",
+            self._label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, ln, 0.5), anchor="top-center",
                          font_screen_scale=0.8)
             i += 1
         j = 0
         for n in np.arange(math.ceil(ln / step) * step, n1 + 0.1 * span, step):
-            sc.add_label(f"{p}/axes/n{j}", f"{n:.0f}", position=(le, n, 0.5), anchor="center-right",
+            self._label(f"{p}/axes/n{j}", f"{n:.0f}", position=(le, n, 0.5), anchor="center-right",
                          font_screen_scale=0.8)
             j += 1
-        sc.add_label(f"{p}/axes/etitle", "y, east (m) →", position=((e0 + e1) / 2, ln - 0.06 * span, 0.5),
+        self._label(f"{p}/axes/etitle", "y, east (m) →", position=((e0 + e1) / 2, ln - 0.06 * span, 0.5),
                      anchor="top-center", font_screen_scale=0.9)
-        sc.add_label(f"{p}/axes/ntitle", "↑ x, north (m)", position=(le, n1 + 0.1 * span, 0.5),
+        self._label(f"{p}/axes/ntitle", "↑ x, north (m)", position=(le, n1 + 0.1 * span, 0.5),
                      anchor="bottom-right", font_screen_scale=0.9)
         self.grid_box = (ge0, ge1, gn0, gn1)
 
@@ -269,7 +271,7 @@ class PlanView:
     def _draw_note(self):
         x0, y0, dx, dy = self._legend_xy()
         note = f"ship contours every {self.interval:g} s · L = {self.L:g} m, B = {self.B:g} m"
-        self.scene.add_label(f"{self.p}/legend/note", note, position=(x0, y0 - 2 * dy, 4.0), anchor="center-left",
+        self._label(f"{self.p}/legend/note", note, position=(x0, y0 - 2 * dy, 4.0), anchor="center-left",
                              font_screen_scale=0.8)
 
     def _draw_legend(self, ref_name: str, pred_name: str, stop_note: str):
@@ -279,11 +281,24 @@ class PlanView:
             y = y0 - i * dy
             seg = np.array([[[x0, y, 4.0], [x0 + dx, y, 4.0]]], np.float32)
             sc.add_line_segments(f"{p}/legend/line{i}", seg, rgb, thickness=4, thickness_units="screen")
-            sc.add_label(f"{p}/legend/text{i}", name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
+            self._label(f"{p}/legend/text{i}", name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
                          font_screen_scale=0.95)
-        stop = sc.add_label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - 2.8 * dy, 4.0),
-                            anchor="center-left", font_screen_scale=0.9)
-        stop.visible = bool(stop_note)
+        self._label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - 2.8 * dy, 4.0),
+                    anchor="center-left", font_screen_scale=0.9, visible=bool(stop_note))
+
+    def _label(self, name: str, text: str, visible: bool = True, **kw):
+        h = self.scene.add_label(name, text, visible=visible, **kw)
+        self._labels[name] = (h, visible)
+        return h
+
+    def set_labels_visible(self, on: bool) -> None:
+        """Hide the HTML labels (e.g. for ``get_render``, which draws them at a wrong scale) or
+        restore them."""
+        for h, want in list(self._labels.values()):
+            try:
+                h.visible = bool(want and on)
+            except Exception:                                      # pragma: no cover - node gone
+                pass
 
     # -- camera --------------------------------------------------------------------------
     def camera_pose(self, aspect: float = 1.6) -> dict:

@@ -53,8 +53,26 @@ def _overlay(img: Image.Image, names, m_per_px: float | None, note: str) -> Imag
     return img
 
 
-def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 1000)) -> tuple[Image.Image, float]:
-    """Draw the plan (north up, equal scale) with PIL; returns (image, metres per pixel)."""
+def _ticks(img: Image.Image, centre, mpp: float) -> None:
+    """Coordinate labels (m) of the grid lines along the lower and left edges of a top-down image
+    whose centre pixel shows scene point `centre` (east, north)."""
+    d = ImageDraw.Draw(img)
+    f = _font(11)
+    W, H = img.size
+    ce, cn = centre
+    step = nice_step(mpp * max(W, H), 8)
+    for e in np.arange(math.ceil((ce - W / 2 * mpp) / step) * step, ce + W / 2 * mpp, step):
+        x = W / 2 + (e - ce) / mpp
+        d.text((x + 3, H - 46), f"{e:.0f}", fill=(90, 90, 90), font=f)
+    for n in np.arange(math.ceil((cn - H / 2 * mpp) / step) * step, cn + H / 2 * mpp, step):
+        y = H / 2 - (n - cn) / mpp
+        d.text((4, y + 2), f"{n:.0f}", fill=(90, 90, 90), font=f)
+    d.text((W / 2 - 40, H - 20), "y, east (m) →", fill=(60, 60, 60), font=f)
+    d.text((4, 90), "↑ x, north (m)", fill=(60, 60, 60), font=f)
+
+
+def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 1000)):
+    """Draw the plan (north up, equal scale) with PIL; returns (image, metres per pixel, centre)."""
     W, H = size
     img = Image.new("RGB", size, (255, 255, 255))
     d = ImageDraw.Draw(img)
@@ -64,7 +82,7 @@ def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 
             es += [df[C.Y].min(), df[C.Y].max()]
             ns += [df[C.X].min(), df[C.X].max()]
     if not es:
-        return img, 1.0
+        return img, 1.0, (0.0, 0.0)
     e0, e1, n0, n1 = min(es), max(es), min(ns), max(ns)
     span = max((e1 - e0) / (W - 160), (n1 - n0) / (H - 200), 1e-6)
     mpp = span * 1.0
@@ -89,7 +107,7 @@ def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 
             d.polygon([px(e, n) for e, n in poly], fill=fill, outline=rgb)
         pts = [px(e, n) for e, n in zip(df[C.Y].to_numpy()[::2], df[C.X].to_numpy()[::2])]
         d.line(pts, fill=rgb, width=3)
-    return img, mpp
+    return img, mpp, (ce, cn)
 
 
 RENDER_FAR = 1000.0   # viser 1.1's get_render camera has hard-wired near = 0.01, far = 1000 (scene units)
@@ -121,14 +139,23 @@ def plan_png(session) -> bytes:
         try:
             cam = client.camera
             w, h = int(cam.image_width), int(cam.image_height)
-            pose = render_pose(cam.look_at, float(cam.position[2] - cam.look_at[2]), float(cam.fov))
-            arr = client.get_render(height=h, width=w, transport_format="jpeg", timeout=15.0, **pose)
+            height = float(cam.position[2] - cam.look_at[2])
+            pose = render_pose(cam.look_at, height, float(cam.fov))
+            with session._scene_lock:
+                session.plan.set_labels_visible(False)
+                try:
+                    arr = client.get_render(height=h, width=w, transport_format="jpeg", timeout=15.0, **pose)
+                finally:
+                    session.plan.set_labels_visible(True)
             img = Image.fromarray(np.asarray(arr, np.uint8)).convert("RGB")
-            mpp = 2 * float(cam.position[2] - cam.look_at[2]) * math.tan(float(cam.fov) / 2) / img.size[1]
+            mpp = 2 * height * math.tan(float(cam.fov) / 2) / img.size[1]
+            centre = (float(cam.look_at[0]), float(cam.look_at[1]))
         except Exception:                                  # no answer from the browser: rasterise
             img = None
     if img is None:
-        img, mpp = rasterise(ref_df, pred_df, session.ship.L, session.ship.particulars.B, iv)
+        img, mpp, centre = rasterise(ref_df, pred_df, session.ship.L, session.ship.particulars.B, iv)
+    else:
+        _ticks(img, centre, mpp)
     img = _overlay(img, names, mpp, note)
     buf = io.BytesIO()
     img.save(buf, format="PNG")

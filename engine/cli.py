@@ -157,7 +157,7 @@ def _settings(args):
         raise InputError("give either --rcond or --rank, not both")
     return FitSettings(h=args.h, filter=args.filter, rcond=1e-9 if args.rcond is None else args.rcond,
                        rank=parse_rank(args.rank), ridge=args.ridge, solver=args.solver, xg=args.xg,
-                       known=args.known).validated()
+                       known=args.known, trim_edges=args.trim_edges).validated()
 
 
 def format_summary(result) -> str:
@@ -298,6 +298,8 @@ def build_parser():
     f.add_argument("--xg", dest="xg", action="store_true", default=True, help="x_G rigid-body terms (default)")
     f.add_argument("--no-xg", dest="xg", action="store_false", help="origin at the CG (x_G = 0), as the thesis")
     f.add_argument("--known", choices=("auto", "model", "thrust", "columns"), default="auto")
+    f.add_argument("--trim-edges", type=int, default=0, metavar="K",
+                   help="drop K rows at each end of every track (one-sided difference rows)")
     f.add_argument("--fix", metavar="COEFFS.json", help="sequential fit: fix coefficients of an earlier fit")
     f.add_argument("--fix-names", metavar="NAME,...", help="with --fix: only these coefficients")
     f.add_argument("--weights", metavar="W,W,...", help="row weight per track (default all 1)")

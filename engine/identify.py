@@ -49,7 +49,10 @@ class FitSettings:
     xg: include the x_G rigid-body terms (origin midship) or take x_G = 0;
     known: where the known forces come from: 'model' (propeller/rudder models of the ship file on
     the measured kinematics), 'thrust' (measured thrust_N for X_P, rudder from the model),
-    'columns' (X_N, Y_N, N_Nm columns of the track), 'auto' (columns if present, else model).
+    'columns' (X_N, Y_N, N_Nm columns of the track), 'auto' (columns if present, else model);
+    trim_edges: drop this many rows at each end of every track: the first/last two rows come from
+    the one-sided formulas 6.29/6.30 whose truncation error is ~1e4 x the interior one on turning
+    tracks (tests/test_verification_thesis.py); the thesis keeps them (default 0).
     """
     h: float | None = None
     filter: str = "none"
@@ -59,6 +62,7 @@ class FitSettings:
     solver: str = "svd"
     xg: bool = True
     known: str = "auto"
+    trim_edges: int = 0       # rows dropped at each end of each track (the one-sided eqs. 6.29/6.30 rows)
 
     def rank_for(self, eq: str) -> int | None:
         return dict(self.rank).get(eq)
@@ -75,6 +79,8 @@ class FitSettings:
             raise InputError(f"solver must be 'svd' or 'lstsq', got {self.solver!r}")
         if self.known not in KNOWN_MODES:
             raise InputError(f"known must be one of {', '.join(KNOWN_MODES)}, got {self.known!r}")
+        if not isinstance(self.trim_edges, int) or self.trim_edges < 0:
+            raise InputError(f"trim_edges must be a whole number >= 0, got {self.trim_edges!r}")
         for eq, n in self.rank:
             if eq not in ("X", "Y", "N") or not isinstance(n, int) or n < 0:
                 raise InputError(f"rank must be given as X=n,Y=n,N=n with n >= 0, got {eq}={n}")
@@ -144,6 +150,11 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
     parts = []
     for i, tr in enumerate(tracks):
         kin = track_kinematics(tr, h, settings.filter)
+        if settings.trim_edges:
+            k = settings.trim_edges
+            if len(kin) <= 2 * k + 1:
+                raise InputError(f"track '{tr.name}': {len(kin)} rows at h = {h:g} s, too few to trim {k} at each end")
+            kin = kin.iloc[k:-k].reset_index(drop=True)
         kf = known_forces(kin, ship, settings.known, where=f"track '{tr.name}'")
         df = pd.concat([kin, kf], axis=1)
         df[TRACK_COL] = i
@@ -199,8 +210,12 @@ class EquationFit:
     warnings: tuple = ()
 
 
-def _describe(weights: list[tuple[str, float]], s: float, zero_cols: set) -> str:
+def _describe(weights: list[tuple[str, float]], s: float, zero_cols: set, by_rank: bool = False) -> str:
     names = [n for n, _ in weights]
+    if by_rank:
+        lead = " + ".join(f"{w:.3g}·{n}" for n, w in weights[:4]) + (" ..." if len(weights) > 4 else "")
+        return (f"discarded by the chosen rank (singular value {s:.2e}, not negligible): the fit sets the "
+                f"direction {lead} to zero rather than estimating it")
     if len(weights) == 1:
         n = names[0]
         if n in zero_cols:
@@ -287,8 +302,9 @@ def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], 
         order = np.argsort(-np.abs(d_pr))
         sig = [(names[j], float(d_pr[j])) for j in order if abs(d_pr[j]) >= 0.05]
         comb = " ".join(f"{'+' if w >= 0 else '-'} {abs(w):.3f}·{n}'" for n, w in sig).lstrip("+ ")
+        by_rank = rank is not None and s[i] > max(rcond, np.finfo(float).eps * max(A.shape)) * s_max
         unresolved.append(Unresolved(combination=comb, singular_value=float(s[i]), weights=tuple(sig),
-                                     words=_describe(sig, float(s[i]), zero_cols)))
+                                     words=_describe(sig, float(s[i]), zero_cols, by_rank)))
     if zero_cols:
         warnings.append("regressor identically zero: " + ", ".join(sorted(zero_cols)))
     return EquationFit(eq, names, tuple(float(a) for a in x), tuple(float(a) for a in se),
@@ -375,9 +391,20 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
         if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
             raise InputError(f"equation {eq}: non-finite values in the regression data")
         pf = [nondimensional_factor(t, rho, L, d, U) for t in eq_terms]
+        extra_warn = []
+        if not np.any(known[eq]) and np.any(rhs[eq]):
+            extra_warn.append(f"no known force acts in {eq}: the equation is homogeneous, so the fit can only "
+                              f"return the trivial balance (added masses ~ -m or +m); add a manoeuvre with "
+                              f"propeller/rudder or external forces")
         ef = solve_equation(eq, A * sw[:, None], b * sw, [t.name for t in eq_terms],
                             rcond=settings.rcond, rank=settings.rank_for(eq), ridge=settings.ridge,
                             solver=settings.solver, primed_factors=pf, fixed=tuple(fx))
+        m = ship.mass.m
+        for n_, v_ in zip(ef.names, ef.values):
+            if parse_term(n_).acceleration is not None and n_[1:] in ("udot", "vdot") and abs(abs(v_) / m - 1) < 0.02:
+                extra_warn.append(f"{n_} = {v_:.4g} kg is within 2 % of +-m: suspicious (homogeneous equation?)")
+        if extra_warn:
+            ef = replace(ef, warnings=ef.warnings + tuple(extra_warn))
         eqs.append(ef)
         for n, v in zip(ef.names, ef.values):
             coeffs[n] = v
@@ -391,7 +418,8 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
             ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship)))),
             ("filter", settings.filter), ("solver", settings.solver), ("rcond", settings.rcond),
             ("rank", dict(settings.rank)), ("ridge", settings.ridge), ("xg", settings.xg),
-            ("known", settings.known), ("ship", ship.name), ("rows", int(len(data))),
+            ("known", settings.known), ("trim_edges", settings.trim_edges), ("ship", ship.name),
+            ("rows", int(len(data))),
             ("weights", tuple(weights) if weights is not None else None),
             ("fixed", tuple(sorted(fixed.items()))))
     return FitResult(ship=ship.name, set_name=terms.name, names=names,

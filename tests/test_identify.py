@@ -270,3 +270,22 @@ def test_replay_of_a_track_with_the_fitted_set(ship, tracks, merged):
     m = d[C.T].to_numpy() <= t_rev
     err = np.degrees(np.interp(d[C.T].to_numpy()[m], closed.data[C.T], closed.data[C.PSI]) - d[C.PSI].to_numpy()[m])
     assert np.max(np.abs(err)) < 0.02
+
+
+def test_homogeneous_equation_is_flagged(ship, tracks):
+    """Known forces identically zero in X (thesis Table 7.13 forces applied to a coupled set): the
+    only exact solution is the trivial balance Xudot = m; the fit must warn instead of staying silent."""
+    df = tracks["zigzag_20_20_starboard"].data.copy()
+    df[C.FX], df[C.FY], df[C.FN] = 0.0, 0.0, 1e8
+    tr = Track(df, TrackMeta(name="homogeneous"))
+    r = fit([tr], ship, TermSet.from_names("Xudot,Xuu,Xvr,Yvdot,Yuv,Yur,Nrdot,Nuv,Nur"),
+            FitSettings(h=1.0, known="columns"))
+    assert any("homogeneous" in w for w in r.equation("X").warnings)
+    assert not any("homogeneous" in w for w in r.equation("N").warnings)
+
+
+def test_trim_edges_drops_one_sided_rows(ship, tracks):
+    full = regression_data([tracks["turning_35_starboard"]], ship, FitSettings(h=1.0))
+    trimmed = regression_data([tracks["turning_35_starboard"]], ship, FitSettings(h=1.0, trim_edges=2))
+    assert len(trimmed) == len(full) - 4
+    assert trimmed[C.T].iloc[0] == full[C.T].iloc[2]

@@ -60,6 +60,13 @@ def test_hsva_rudder_sign_and_metadata():
     # the heading turns the way the rudder says: to port first
     psi = p.data[C.PSI].to_numpy()
     assert psi[np.argmax(np.abs(psi - psi[0]) > math.radians(2))] < psi[0]
+    # columns 5-6 are earth-fixed velocities: the loader's body u, v match the positions
+    for tr in (p, s):
+        t = tr.data[C.T].to_numpy()
+        ps = tr.data[C.PSI].to_numpy()
+        xd, yd = np.gradient(tr.data[C.X].to_numpy(), t), np.gradient(tr.data[C.Y].to_numpy(), t)
+        assert np.sqrt(np.mean((tr.data[C.U] - (xd * np.cos(ps) + yd * np.sin(ps))) ** 2)) < 0.002
+        assert np.sqrt(np.mean((tr.data[C.V] - (-xd * np.sin(ps) + yd * np.cos(ps))) ** 2)) < 0.002
     # yaw rate column consistent with d psi / dt
     r = np.gradient(np.unwrap(psi), p.data[C.T].to_numpy())
     assert np.corrcoef(r, p.data[C.R])[0, 1] > 0.999

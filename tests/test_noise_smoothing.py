@@ -152,3 +152,19 @@ def test_smoothed_kinematics_other_methods_match_body_kinematics(zigzag):
     assert list(r.columns) == list(b.columns)
     with pytest.raises(InputError, match="smoothing method"):
         smoothed_kinematics(*args, method="kalman")
+
+
+def test_output_grid_nearly_coinciding_with_samples():
+    """20 Hz samples, output step 1/sqrt(45.714) s: some grid times fall within 2e-5 s of a sample
+    (a node pair that close would make the banded system singular; the grid is evaluated by the
+    exact conditional mean between samples instead)."""
+    t = np.arange(0, 190.0, 0.05)
+    f = 3.0 * np.sin(t / 9.0) + 0.2 * t
+    rng = np.random.default_rng(3)
+    h = 1 / math.sqrt(45.714)
+    tg = np.arange(0, t[-1], h)
+    assert np.min(np.abs(tg[:, None] - t[None, :]).min(axis=1)) < 3e-5
+    res = rts_smooth(t, f + rng.normal(0, 1e-4, t.size), t_out=tg)
+    assert np.abs(res.value - (3.0 * np.sin(tg / 9.0) + 0.2 * tg)).max() < 2e-4
+    assert np.abs(res.d1 - (3.0 / 9.0 * np.cos(tg / 9.0) + 0.2)).max() < 2e-3
+    assert np.abs(res.d2 + 3.0 / 81.0 * np.sin(tg / 9.0)).max() < 2e-3
