@@ -5,21 +5,32 @@
     python benchmarks/real_data_study.py --part b   # real data only
 
 (a) Synthetic.  MMG KVLCC2 full scale (engine.simulate, RK4 dt 0.5 s) zig-zags 10/10 and 20/20,
-    both sides (4 tracks), pass through engine.noise (RTK 0.02 m / 0.05 deg, DGPS 1 m / 0.3 deg,
-    1 Hz and 10 Hz, 20 seeds), RTS-smoothed (engine.smoothing, order 3, ML noise), h = 1 s, known
-    forces from the propeller/rudder models, lar35 term set.  Each fit predicts the 35 deg
-    starboard turning circle and the 10/10 and 20/20 zig-zags (starboard first) at the approach
-    speed and trim rps; errors against the MMG truth, mean +- std over the seeds.  A noise-free
-    fit (Richardson on the clean tracks) shows the error of the method itself, and a variant set
-    that adds the 35/35 zig-zags shows what larger-drift data do for the turning circle.
-    A smaller table compares smoothers on DGPS 1 Hz.
+    both sides (4 tracks: the standard IMO pair, both sides so the MMG's port/starboard asymmetry
+    is seen), pass through engine.noise (RTK 0.02 m / 0.05 deg, DGPS 1 m / 0.3 deg, 1 Hz and
+    10 Hz, 20 seeds), RTS-smoothed (engine.smoothing, order 3, ML noise), h = 1 s, known forces
+    from the propeller/rudder models, lar35 term set.  Each fit predicts the 35 deg starboard
+    turning circle and the 10/10 and 20/20 zig-zags (starboard first) at the approach speed and
+    trim rps; errors against the MMG truth, mean +- std over the seeds that did not diverge.
+    Variants: V1 all 35 coefficients free; V2 the added masses Xudot, Yvdot, Nrdot fixed at the
+    MMG values (noise in the accelerations is on both sides of the equation and pulls them
+    towards m: errors in variables; constant-rps zig-zags cannot pin them); V3 = V2 + ridge 1e-3
+    (one global value, chosen on DGPS 1 Hz seeds 0-1: it damps the poorly determined cubic
+    terms that otherwise blow up in the turning-circle extrapolation).  Noise-free fits (Richardson
+    on the clean tracks) show the error of the method itself; a set that adds the 35/35 zig-zags
+    shows what larger drift angles do for the turning circle.  A smaller table compares smoothers
+    on DGPS 1 Hz.
 (b) Real data.  Fit on HSVA zig-zags (model scale, ship kvlcc2_simman, h = 1/sqrt(45.714) s =
     1 s full scale, RTS on the 20 Hz data), predict the four MARIN zig-zags, which are never
-    fitted, and the +-35 deg turning circles.  MARIN numbers are model-test values Froude-scaled to
-    full scale without scale-effect corrections, so the prediction is made at model scale with
-    the MARIN approach speed and rps Froude-scaled down (speed / sqrt(lambda), rps x sqrt(lambda));
-    angles are scale-free and lengths in L compare directly.  This is exactly equivalent to
-    Froude-scaling the fitted coefficients (same primed values) to kvlcc2_simman_full.
+    fitted, and the +-35 deg turning circles at the MARIN approach.  HSVA sets: S2 (a priori
+    choice: every standard zig-zag with switch >= 5 deg, rudder 10-35 deg, so the fit sees the
+    largest yaw rates and drift angles available; the 1-deg-switch runs are low-excitation and
+    dominated by asymmetry), S1 (the four runs closest to the targets), S3 (all 13).  Term-set
+    choice is judged by the HSVA self-prediction (re-simulating the fitted 10/10 and 20/10 runs),
+    never by MARIN.  MARIN numbers are model-test values Froude-scaled to full scale without
+    scale-effect corrections, so the prediction is made at model scale with each MARIN file's
+    approach speed and rps Froude-scaled down (speed / sqrt(lambda), rps x sqrt(lambda)); angles
+    are scale-free and lengths in L compare directly.  This is exactly equivalent to Froude-scaling
+    the fitted coefficients (same primed values) to kvlcc2_simman_full.
 """
 from __future__ import annotations
 
@@ -97,7 +108,10 @@ def part_a(n_seeds: int):
     print("\n(a) Synthetic MMG KVLCC2 (full scale, 15.5 kn): fit lar35 on merged zig-zags, predict")
     print(f"    truth: advance {truth[0]:.3f} L, tactical diameter {truth[1]:.3f} L, "
           f"10/10 1st overshoot {truth[2]:.2f} deg, 20/20 1st overshoot {truth[3]:.2f} deg")
-    settings = FitSettings(h=1.0, known="model")
+    added = {"Xudot": -ship.mass.m_x, "Yvdot": -ship.mass.m_y, "Nrdot": -ship.mass.J_z}
+    variants = [("V1 lar35, all free", FitSettings(h=1.0, known="model"), None),
+                ("V2 added masses fixed (MMG)", FitSettings(h=1.0, known="model"), added),
+                ("V3 V2 + ridge 1e-3", FitSettings(h=1.0, known="model", ridge=1e-3), added)]
 
     def errors(fig):
         e = [None] * 4
@@ -109,53 +123,64 @@ def part_a(n_seeds: int):
                 e[i] = fig[i] - truth[i]
         return e
 
-    header = (f"    {'fit set / noise':34s} {'advance err %':>15s} {'tact. diam. err %':>17s} "
-              f"{'10/10 OS1 err deg':>18s} {'20/20 OS1 err deg':>18s} {'diverged':>8s} {'s/seed':>6s}")
+    def row(label, rows, fails, el=None):
+        cols = list(zip(*rows))
+        return (f"    {label:36s} {_pm(cols[0]):>15s} {_pm(cols[1]):>17s} {_pm(cols[2]):>18s} {_pm(cols[3]):>18s} "
+                f"{fails:8d}" + (f" {el:6.1f}" if el is not None else ""))
+
+    header = (f"    {'':36s} {'advance err %':>15s} {'tact. diam. err %':>17s} "
+              f"{'10/10 OS1 err deg':>18s} {'20/20 OS1 err deg':>18s} {'failed':>8s}")
+    print("\n    noise-free tracks (Richardson, no filter), one fit each")
+    print(header)
     for set_name, tracks in (("10/10+20/20 both sides", base), ("+ 35/35 both sides", base + big)):
-        print(f"\n    fit set: {set_name} ({len(tracks)} tracks)")
-        print(header)
-        clean = fit(tracks, ship, TERMS, settings)
-        e = errors(_predict_figures(clean, ship))
-        print(f"    {'noise-free (Richardson, no filter)':34s} " + " ".join(
-            f"{v:+{w}.2f}" if v is not None else f"{'n/a':>{w}}" for v, w in zip(e, (15, 17, 18, 18))))
-        for label, rate in (("rtk", 1.0), ("rtk", 10.0), ("dgps", 1.0), ("dgps", 10.0)):
-            t0 = time.time()
-            rows, fails = [], 0
-            for seed in range(n_seeds):
-                noisy = [NoiseModel.preset(label, rate_hz=rate, seed=1000 * seed + k).apply(tr)
-                         for k, tr in enumerate(tracks)]
-                data = smoothed_regression_data(noisy, ship, settings, method="rts")
-                res = fit(noisy, ship, TERMS, settings, data=data)
-                e = errors(_predict_figures(res, ship))
-                fails += any(v is None for v in e)
+        for vname, st, fx in variants:
+            e = errors(_predict_figures(fit(tracks, ship, TERMS, st, fixed=fx), ship))
+            print(row(f"{set_name}, {vname[:2]}", [e], int(any(v is None for v in e))))
+    results = {v[0]: {} for v in variants}
+    timing = {}
+    for label, rate in (("rtk", 1.0), ("rtk", 10.0), ("dgps", 1.0), ("dgps", 10.0)):
+        t0 = time.time()
+        for vname, _, _ in variants:
+            results[vname][(label, rate)] = ([], 0)
+        for seed in range(n_seeds):
+            noisy = [NoiseModel.preset(label, rate_hz=rate, seed=1000 * seed + k).apply(tr)
+                     for k, tr in enumerate(base)]
+            data = smoothed_regression_data(noisy, ship, variants[0][1], method="rts")
+            for vname, st, fx in variants:
+                try:
+                    e = errors(_predict_figures(fit(noisy, ship, TERMS, st, data=data, fixed=fx), ship))
+                except InputError:
+                    e = [None] * 4
+                rows, fails = results[vname][(label, rate)]
                 rows.append(e)
-            cols = list(zip(*rows))
-            el = (time.time() - t0) / n_seeds
-            print(f"    {label.upper() + f' {rate:g} Hz, RTS, {n_seeds} seeds':34s} {_pm(cols[0]):>15s} "
-                  f"{_pm(cols[1]):>17s} {_pm(cols[2]):>18s} {_pm(cols[3]):>18s} {fails:8d} {el:6.1f}")
-    # smoother comparison, DGPS 1 Hz
+                results[vname][(label, rate)] = (rows, fails + int(any(v is None for v in e)))
+        timing[(label, rate)] = (time.time() - t0) / n_seeds
+    for vname, _, _ in variants:
+        print(f"\n    {vname}: fit set 10/10+20/20 both sides, RTS smoothing, {n_seeds} seeds "
+              "(failed = seeds with a diverged prediction; stats over the others)")
+        print(header + f" {'s/seed':>6s}")
+        for (label, rate), (rows, fails) in results[vname].items():
+            print(row(f"{label.upper()} {rate:g} Hz", rows, fails, timing[(label, rate)]))
+    # smoother comparison, DGPS 1 Hz, V3 settings
     n_cmp = max(3, min(n_seeds, 5))
-    print(f"\n    smoother comparison, DGPS 1 Hz, set 10/10+20/20, {n_cmp} seeds (errors as above)")
+    _, st3, fx3 = variants[2]
+    print(f"\n    smoother comparison: DGPS 1 Hz, V3 settings, {n_cmp} seeds (errors as above)")
     print(header)
     for method, kw in (("none", {}), ("ma", {"filter": "ma:5"}), ("savgol", {"filter": "savgol:21,3"}),
                        ("rts", {})):
         rows, fails = [], 0
-        t0 = time.time()
         for seed in range(n_cmp):
             noisy = [NoiseModel.preset("dgps", rate_hz=1.0, seed=1000 * seed + k).apply(tr)
                      for k, tr in enumerate(base)]
             try:
-                data = smoothed_regression_data(noisy, ship, settings, method=method, **kw)
-                res = fit(noisy, ship, TERMS, settings, data=data)
-                e = errors(_predict_figures(res, ship))
+                data = smoothed_regression_data(noisy, ship, st3, method=method, **kw)
+                e = errors(_predict_figures(fit(noisy, ship, TERMS, st3, data=data, fixed=fx3), ship))
             except InputError:
                 e = [None] * 4
             fails += any(v is None for v in e)
             rows.append(e)
-        cols = list(zip(*rows))
         name = method + (":" + kw["filter"].split(":")[1] if kw else "")
-        print(f"    {name:34s} {_pm(cols[0]):>15s} {_pm(cols[1]):>17s} {_pm(cols[2]):>18s} "
-              f"{_pm(cols[3]):>18s} {fails:8d} {(time.time() - t0) / n_cmp:6.1f}")
+        print(row(name, rows, fails))
 
 
 # ------------------------------------------------------------------------------------------------

@@ -64,14 +64,10 @@ def _check_rudder_arg(args):
         raise InputError("--rudder is a magnitude in deg; choose the direction with --side")
 
 
-def _load_tracks(paths, fmt):
-    try:
-        from .loaders import load_track
-    except ImportError:  # TEMP until loaders land
-        from .track import read_track
-        return [read_track(p) for p in paths]
+def _load_tracks(paths, fmt, mapping=None):
+    from .loaders import load_track
 
-    return [load_track(p, format=fmt) for p in paths]
+    return [load_track(p, format=fmt, mapping=mapping) for p in paths]
 
 
 def _check_out(path, force):
@@ -113,7 +109,7 @@ def cmd_metrics(args):
     from .ship import load_ship
 
     ship = load_ship(args.ship)
-    track = _load_tracks([args.file], args.format)[0]
+    track = _load_tracks([args.file], args.format, args.mapping)[0]
     m = track_metrics(track, ship.L)
     if args.json:
         print(json.dumps(m, default=_json_default))
@@ -201,7 +197,7 @@ def cmd_fit(args):
             if missing:
                 raise InputError(f"--fix-names: {', '.join(missing)} not in {args.fix}")
             fixed = {n: fixed[n] for n in names}
-    tracks = _load_tracks(args.tracks, args.format)
+    tracks = _load_tracks(args.tracks, args.format, args.mapping)
     out = Path(args.out)
     _check_out(out, args.force)
     if args.csv:
@@ -235,7 +231,7 @@ def cmd_predict(args):
 
         if args.manoeuvre:
             raise InputError("give either --manoeuvre or --replay, not both")
-        track = _load_tracks([args.replay], args.format)[0]
+        track = _load_tracks([args.replay], args.format, args.mapping)[0]
         sched, init = replay_schedule(track)
         d0 = track.data
         pose = (float(d0["x_m"].iloc[0]), float(d0["y_m"].iloc[0]), float(d0["psi_rad"].iloc[0]))
@@ -265,7 +261,8 @@ def build_parser():
     p = _Parser(prog="shipid", description="Hydrodynamic coefficients from ship tracks (MMG, SVD).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     fmt_help = "track file format (default auto: shipid CSV, or SIMMAN 2008 HSVA/MARIN files)"
-    fmts = ("auto", "shipid", "simman-hsva", "simman-marin")
+    fmts = ("auto", "shipid", "simman-hsva", "simman-marin", "mapped")
+    map_help = "column mapping JSON for --format mapped (generic CSV import, see README)"
 
     s = sub.add_parser("simulate", help="simulate a manoeuvre with the ship's MMG model")
     _add_manoeuvre_args(s)
@@ -276,6 +273,7 @@ def build_parser():
     m.add_argument("--ship", default="kvlcc2")
     m.add_argument("--json", action="store_true", help="print one JSON object")
     m.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
+    m.add_argument("--mapping", metavar="MAP.json", help=map_help)
     m.set_defaults(func=cmd_metrics)
 
     sm = sub.add_parser("samples", help="regenerate the sample tracks")
@@ -290,7 +288,7 @@ def build_parser():
     f.add_argument("--set", default="lar35", help="preset (lar35, taylor3, linear), a file, or NAME,NAME,...")
     f.add_argument("--exclude", action="append", default=[], metavar="NAME", help="switch off coefficients")
     f.add_argument("--h", type=float, default=None, metavar="S", help="differentiation step in s")
-    f.add_argument("--filter", default="none", help="none | ma:N | savgol:N,P")
+    f.add_argument("--filter", default="none", help="none | ma:N | savgol:N,P | rts (Kalman/RTS smoother, for measured tracks)")
     f.add_argument("--rcond", type=float, default=None, help="relative singular-value threshold (default 1e-9)")
     f.add_argument("--rank", default=None, help="rank per equation, e.g. X=8,Y=12,N=12")
     f.add_argument("--ridge", type=float, default=0.0, metavar="K", help="ridge factor on the scaled matrix")
@@ -304,6 +302,7 @@ def build_parser():
     f.add_argument("--fix-names", metavar="NAME,...", help="with --fix: only these coefficients")
     f.add_argument("--weights", metavar="W,W,...", help="row weight per track (default all 1)")
     f.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
+    f.add_argument("--mapping", metavar="MAP.json", help=map_help)
     f.add_argument("--out", required=True, metavar="COEFFS.json")
     f.add_argument("--csv", metavar="COEFFS.csv", help="also export a CSV table")
     f.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -314,6 +313,7 @@ def build_parser():
     _add_manoeuvre_args(pr, required=False)
     pr.add_argument("--replay", metavar="TRACK.csv", help="replay this track's rudder and rps (instead of --manoeuvre)")
     pr.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
+    pr.add_argument("--mapping", metavar="MAP.json", help=map_help)
     pr.set_defaults(func=cmd_predict)
 
     d = sub.add_parser("dashboard", help="start the browser dashboard")

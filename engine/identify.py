@@ -41,7 +41,9 @@ class FitSettings:
     """Numerical settings of a fit.
 
     h: differentiation step in s (None: 1 s at full scale, Froude-scaled: 1/sqrt(scale) s);
-    filter: 'none' | 'ma:N' | 'savgol:N,P' (applied to x, y, psi on the h-grid);
+    filter: 'none' | 'ma:N' | 'savgol:N,P' (applied to x, y, psi on the h-grid before Richardson
+    differentiation) | 'rts' (Kalman/RTS smoother of the kinematic states, engine/smoothing.py:
+    for measured, noisy tracks);
     rcond: relative singular-value threshold (of the column-scaled matrix);
     rank: optional {'X': n, 'Y': n, 'N': n} chosen rank per equation (overrides rcond);
     ridge: Tikhonov factor k on the column-scaled matrix (dimensionless, compare with s_i^2);
@@ -70,7 +72,8 @@ class FitSettings:
     def validated(self) -> "FitSettings":
         if self.h is not None and not (math.isfinite(self.h) and self.h > 0):
             raise InputError(f"h (differentiation step) must be > 0 s, got {self.h}")
-        parse_filter(self.filter)
+        if self.filter != "rts":
+            parse_filter(self.filter)
         if not (math.isfinite(self.rcond) and 0 <= self.rcond < 1):
             raise InputError(f"rcond must lie in [0, 1), got {self.rcond}")
         if not (math.isfinite(self.ridge) and self.ridge >= 0):
@@ -134,12 +137,23 @@ def known_forces(kin: pd.DataFrame, ship: Ship, mode: str, where: str = "track")
     return pd.DataFrame({KX: X_P + X_R, KY: Y_R, KN: N_R}, index=kin.index)
 
 
+def _kinematics(track: Track, h: float, filt: str) -> pd.DataFrame:
+    """Kinematics of one track on the h-grid: Richardson differentiation after an optional
+    moving-average / Savitzky-Golay filter, or the RTS smoother of engine/smoothing.py ('rts')."""
+    if filt == "rts":
+        from .smoothing import smoothed_track_kinematics
+
+        return smoothed_track_kinematics(track, h, "rts")
+    return track_kinematics(track, h, filt)
+
+
 def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings = FitSettings(),
-                    weights: Sequence[float] | None = None) -> pd.DataFrame:
+                    weights: Sequence[float] | None = None, kinematics=None) -> pd.DataFrame:
     """Differentiate each track separately, add known forces, stack the rows (thesis §7.7.2).
 
     Never differentiates across a join.  Returns a DataFrame with the kinematics columns, delta,
-    n, the known forces, a 'track' column (track index) and a 'weight' column.
+    n, the known forces, a 'track' column (track index) and a 'weight' column.  kinematics:
+    optional callable (track, h) -> kinematics DataFrame replacing the settings' filter.
     """
     settings = settings.validated()
     if not tracks:
@@ -149,7 +163,7 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
     h = settings.h if settings.h is not None else default_h(ship)
     parts = []
     for i, tr in enumerate(tracks):
-        kin = track_kinematics(tr, h, settings.filter)
+        kin = kinematics(tr, h) if kinematics is not None else _kinematics(tr, h, settings.filter)
         if settings.trim_edges:
             k = settings.trim_edges
             if len(kin) <= 2 * k + 1:

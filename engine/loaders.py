@@ -47,10 +47,11 @@ MARIN (``MARIN_FREE_KVLCC2_zz_<first rudder>_m.dat``, full-scale values)
     yaw-rate column the same way; r differs from d(psi)/dt by a bias of about -0.005 deg/s and a
     slow +-0.15 deg wander that the correction removes.  The residuals raw - reconstructed are
     quantisation noise (RMS ~ quantum / sqrt(12)); their RMS and the derivative check
-    d(x_rec, y_rec)/dt - (velocity columns) (99th percentile < 0.06 m/s, max 0.04-0.10 m/s at the ends of a run, mean <= 0.004 m/s, i.e. < 0.5 %
-    of the speed) are stored in ``meta.extra``.  The velocity columns themselves carry wiggles of
-    ~0.1 m/s over ~1 s, so the reconstructed positions still need smoothing before a second
-    derivative (engine.smoothing).  The track's u, v, r are the
+    d(x_rec, y_rec)/dt - (velocity columns) are stored in ``meta.extra`` (on the four files: 99th
+    percentile < 0.06 m/s, max 0.04-0.10 m/s at the ends of a run, mean <= 0.004 m/s, i.e.
+    < 0.5 % of the speed).  The velocity columns themselves carry wiggles of ~0.1 m/s over ~1 s,
+    so the reconstructed positions still need smoothing before a second derivative
+    (engine.smoothing).  The track's u, v, r are the
     derivatives of the reconstructed x, y, psi (velocity columns + the slow correction), rotated
     into the body frame.
 """
