@@ -683,6 +683,10 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
     if speed is None and all(c in df.columns for c in (C.X, C.Y)):
         speed = approach_speed(df)
     out["speed_mps"] = _f(speed)
+    # IMO L/V limits refer to the full-scale ship: for a model-scale track (meta.scale = lambda)
+    # L/V_full = (L/V)_model * sqrt(lambda), i.e. use V / sqrt(lambda) with the model L.
+    scale = float(getattr(meta, "scale", 1.0) or 1.0)
+    v_imo = None if speed is None else speed / math.sqrt(scale)
     init = None
     if all(c in df.columns for c in (C.X, C.Y)):
         init = initial_turning_distance(df, L)
@@ -703,7 +707,7 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
         if rudder is None:
             rudder = round(float(np.max(np.abs(d - _execute(t, d).delta0))) * _DEG)
         out["rudder_deg"] = float(rudder)
-        imo = imo_check(turning=tm, initial=init if round(float(rudder)) == 10 else None, L=L, speed=speed)
+        imo = imo_check(turning=tm, initial=init if round(float(rudder)) == 10 else None, L=L, speed=v_imo)
     else:
         sw = meta.get("switch_deg") if meta is not None else None
         rd = meta.get("rudder_deg") if meta is not None else None
@@ -721,7 +725,7 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
             kw["zigzag_20"] = zz
         if pair == (10, 10):  # IMO allows the initial turning figure from the 10/10 zig-zag
             kw["initial"] = init
-        imo = imo_check(L=L, speed=speed, **kw)
+        imo = imo_check(L=L, speed=v_imo, **kw)
     out["imo"] = imo
     out["notes"] = notes + (list(init.notes) if init is not None else [])
     return out

@@ -42,6 +42,11 @@ def test_froude_similarity_l7_model(ship):
     z_full = track_metrics(simulate(ship, ZigZag(20)).track, ship.L)["overshoot_deg"][0]
     z_mod = track_metrics(simulate(l7, ZigZag(20)).track, l7.L)["overshoot_deg"][0]
     assert z_mod == pytest.approx(z_full, abs=0.01)
+    # IMO 10/10 limits depend on the full-scale L/V: the model-scale track must get the same limits
+    i_full = track_metrics(simulate(ship, ZigZag(10)).track, ship.L)["imo"]
+    i_mod = track_metrics(simulate(l7, ZigZag(10)).track, l7.L)["imo"]
+    for k in ("zigzag_10_first_overshoot", "zigzag_10_second_overshoot"):
+        assert i_mod[k]["limit"] == pytest.approx(i_full[k]["limit"], rel=1e-3)
 
 
 def test_step_convergence_at_default_dt(ship):
