@@ -5,20 +5,19 @@
     python benchmarks/real_data_study.py --part b   # real data only
 
 (a) Synthetic.  MMG KVLCC2 full scale (engine.simulate, RK4 dt 0.5 s) zig-zags 10/10 and 20/20,
-    both sides (4 tracks: the standard IMO pair, both sides so the MMG's port/starboard asymmetry
-    is seen), pass through engine.noise (RTK 0.02 m / 0.05 deg, DGPS 1 m / 0.3 deg, 1 Hz and
-    10 Hz, 20 seeds), RTS-smoothed (engine.smoothing, order 3, ML noise), h = 1 s, known forces
-    from the propeller/rudder models, lar35 term set.  Each fit predicts the 35 deg starboard
-    turning circle and the 10/10 and 20/20 zig-zags (starboard first) at the approach speed and
-    trim rps; errors against the MMG truth, mean +- std over the seeds that did not diverge.
-    Variants: V1 all 35 coefficients free; V2 the added masses Xudot, Yvdot, Nrdot fixed at the
-    MMG values (noise in the accelerations is on both sides of the equation and pulls them
-    towards m: errors in variables; constant-rps zig-zags cannot pin them); V3 = V2 + ridge 1e-3
-    (one global value, chosen on DGPS 1 Hz seeds 0-1: it damps the poorly determined cubic
-    terms that otherwise blow up in the turning-circle extrapolation).  Noise-free fits (Richardson
-    on the clean tracks) show the error of the method itself; a set that adds the 35/35 zig-zags
-    shows what larger drift angles do for the turning circle.  A smaller table compares smoothers
-    on DGPS 1 Hz.
+    both sides, pass through engine.noise (DGPS 1 m / 0.3 deg and RTK 0.02 m / 0.05 deg at 1 Hz),
+    RTS-smoothed (engine.smoothing, order 3, ML noise), known forces from the propeller/rudder
+    models, lar35 term set.  Each fit predicts the 35 deg starboard turning circle and the 10/10
+    and 20/20 zig-zags; errors against the MMG truth, mean +- std over the seeds that did not diverge.
+    A free fit diverges (errors in variables pull the added masses towards m), so the added masses
+    need outside information.  Honest alternatives (engine/priors.py: Clarke et al. 1983 for sway
+    and yaw, Soeding 1982 for surge, from L, B, T, C_b and displacement only): A fixed at the priors
+    (+ variants in ridge, h and RTS order: task D), B Xudot from a fit of a noisy straight
+    acceleration track first (thesis §7.7.1), Yvdot/Nrdot priors, C Tikhonov centred on the priors
+    (the prior forces moved to the known side, the ridge pulls the deviation to zero), E the
+    acceleration track merged into the zig-zag set.  R1 (all free) and R2 (added masses = MMG truth,
+    not available for a real ship) are reference rows only.  The configuration is chosen by
+    SELECTION_RULE on seeds 100-104 (never on the reported seeds 0-19).
 (b) Real data.  Fit on HSVA zig-zags (model scale, ship kvlcc2_simman, h = 1/sqrt(45.714) s =
     1 s full scale, RTS on the 20 Hz data), predict the four MARIN zig-zags, which are never
     fitted, and the +-35 deg turning circles at the MARIN approach.  HSVA sets: S2 (a priori
@@ -47,15 +46,18 @@ sys.path.insert(0, str(ROOT))
 
 from engine import columns as C  # noqa: E402
 from engine.errors import InputError  # noqa: E402
-from engine.identify import FitSettings, fit, regression_data  # noqa: E402
+from dataclasses import replace  # noqa: E402
+
+from engine.identify import KN, KX, KY, FitSettings, fit, nondim_scales, regression_data  # noqa: E402
 from engine.loaders import SIMMAN_SCALE, froude_scale_track, load_hsva, load_marin  # noqa: E402
 from engine.metrics import rudder_execute_time, track_metrics  # noqa: E402
 from engine.model import predict  # noqa: E402
 from engine.noise import NoiseModel  # noqa: E402
 from engine.ship import load_ship  # noqa: E402
-from engine.simulate import TurningCircle, ZigZag, simulate  # noqa: E402
+from engine.priors import added_mass_priors, mmg_primed_priors  # noqa: E402
+from engine.simulate import Acceleration, TurningCircle, ZigZag, simulate  # noqa: E402
 from engine.smoothing import smoothed_regression_data  # noqa: E402
-from engine.terms import TermSet, preset  # noqa: E402
+from engine.terms import TermSet, nondimensional_factor, parse_term, preset  # noqa: E402
 
 DATA = ROOT / ".." / "shared" / "data" / "kvlcc2_simman2008"
 TERMS = preset("lar35")
@@ -95,23 +97,104 @@ def _predict_figures(res, ship, speed=None, rps=None):
 # ------------------------------------------------------------------------------------------------
 # (a) synthetic
 # ------------------------------------------------------------------------------------------------
+SELECT_SEEDS = range(100, 105)   # configuration selection (DGPS 1 Hz) ...
+SELECTION_RULE = ("score per seed = max(|TD err| / 3 %, |10/10 OS1 err| / 1 deg, |20/20 OS1 err| / 1 deg), "
+                  "10 for a diverged seed; choose the configuration with the lowest mean score on DGPS 1 Hz "
+                  "seeds 100-104; report all on seeds 0-19 (never used for the choice)")
+
+
+def _shift_prior(data, prior):
+    """Tikhonov with a non-zero centre: move prior * regressor of the added-mass terms to the known
+    side, so the fitted acceleration coefficient is the deviation d = x - x_prior and the ridge pulls
+    it towards the prior (x = x_prior + d)."""
+    d = data.copy()
+    d.attrs.update(data.attrs)
+    d[KX] = d[KX] + prior["Xudot"] * d[C.UDOT]
+    d[KY] = d[KY] + prior["Yvdot"] * d[C.VDOT]
+    d[KN] = d[KN] + prior["Nrdot"] * d[C.RDOT]
+    return d
+
+
+def _unshift(res, prior, ship):
+    rho, L, dd, U = nondim_scales(ship)
+    co = {n: v + prior.get(n, 0.0) for n, v in res.coefficients}
+    pr = {n: co[n] * nondimensional_factor(parse_term(n), rho, L, dd, U) for n in co}
+    return replace(res, coefficients=tuple(co.items()), nondimensional=tuple(pr.items()))
+
+
+def _fit_config(cfg, noisy_zz, noisy_acc, ship, cache, prior, truth_am):
+    """One fit of configuration cfg; returns a FitResult."""
+    h, rts_kw = cfg.get("h", 1.0), cfg.get("rts", {})
+    st = FitSettings(h=h, known="model", ridge=cfg.get("ridge", 1e-3))
+    tracks = noisy_zz + ([noisy_acc] if cfg.get("merge_acc") else [])
+    key = (h, tuple(sorted(rts_kw.items())), bool(cfg.get("merge_acc")))
+    if key not in cache:
+        cache[key] = smoothed_regression_data(tracks, ship, st, method="rts", **rts_kw)
+    data = cache[key]
+    mode = cfg["am"]
+    if mode == "free":
+        return fit(tracks, ship, TERMS, st, data=data)
+    if mode == "truth":
+        return fit(tracks, ship, TERMS, st, data=data, fixed=truth_am)
+    if mode == "prior":
+        return fit(tracks, ship, TERMS, st, data=data, fixed=prior)
+    if mode == "prior_yn":        # Xudot free (merged acceleration track), Yvdot/Nrdot priors
+        return fit(tracks, ship, TERMS, st, data=data, fixed={k: prior[k] for k in ("Yvdot", "Nrdot")})
+    if mode == "sequential":      # Xudot (with Xuu, Xuuu) from the straight acceleration track first
+        ka = ("acc", h, tuple(sorted(rts_kw.items())))
+        if ka not in cache:
+            da = smoothed_regression_data([noisy_acc], ship, st, method="rts", **rts_kw)
+            ra = fit([noisy_acc], ship, ACC_TERMS, FitSettings(h=h, known="model"), data=da)
+            cache[ka] = ra.coefficient_dict["Xudot"]
+        fx = {"Xudot": cache[ka], "Yvdot": prior["Yvdot"], "Nrdot": prior["Nrdot"]}
+        return fit(tracks, ship, TERMS, st, data=data, fixed=fx)
+    if mode == "ridge_prior":
+        return _unshift(fit(tracks, ship, TERMS, st, data=_shift_prior(data, prior)), prior, ship)
+    raise ValueError(mode)
+
+
+ACC_TERMS = TermSet.from_names(["Xudot", "Xuu", "Xuuu"], name="acceleration")
+
+CONFIGS = [
+    # reference rows (not honest: the first diverges, the second uses the answer)
+    ("R1 all free", dict(am="free")),
+    ("R2 added masses = MMG truth", dict(am="truth")),
+    # honest alternatives
+    ("A  added masses = priors", dict(am="prior")),
+    ("A2 A, ridge 1e-2", dict(am="prior", ridge=1e-2)),
+    ("A3 A, h 2 s", dict(am="prior", h=2.0)),
+    ("A4 A, h 4 s", dict(am="prior", h=4.0)),
+    ("A5 A, RTS order 2", dict(am="prior", rts={"order": 2})),
+    ("B  Xudot from accel. fit, Y/N priors", dict(am="sequential")),
+    ("C  ridge 1e-3 centred on priors", dict(am="ridge_prior")),
+    ("C2 ridge 1e-2 centred on priors", dict(am="ridge_prior", ridge=1e-2)),
+    ("E  + accel. track, Xudot free, Y/N priors", dict(am="prior_yn", merge_acc=True)),
+    ("E2 + accel. track, all priors", dict(am="prior", merge_acc=True)),
+]
+
+
 def part_a(n_seeds: int):
     ship = load_ship("kvlcc2")
     sim = lambda m: simulate(ship, m, dt=0.5).track  # noqa: E731
     base = [sim(ZigZag(10, first="starboard")), sim(ZigZag(10, first="port")),
             sim(ZigZag(20, first="starboard")), sim(ZigZag(20, first="port"))]
-    big = [sim(ZigZag(35, first="starboard")), sim(ZigZag(35, first="port"))]
+    acc = sim(Acceleration())
     tc = track_metrics(sim(TurningCircle(35, "starboard")), ship.L)
     truth = [tc["advance_L"], tc["tactical_diameter_L"],
              track_metrics(sim(ZigZag(10)), ship.L)["overshoot_deg"][0],
              track_metrics(sim(ZigZag(20)), ship.L)["overshoot_deg"][0]]
-    print("\n(a) Synthetic MMG KVLCC2 (full scale, 15.5 kn): fit lar35 on merged zig-zags, predict")
+    truth_am = {"Xudot": -ship.mass.m_x, "Yvdot": -ship.mass.m_y, "Nrdot": -ship.mass.J_z}
+    prior = added_mass_priors(ship)
+    q = ship.half_rho_L2_d
+    print("\n(a) Synthetic MMG KVLCC2 (full scale, 15.5 kn): fit lar35 on merged zig-zags 10/10 + 20/20 both "
+          "sides, RTS, predict 35 deg turn and 10/10, 20/20")
     print(f"    truth: advance {truth[0]:.3f} L, tactical diameter {truth[1]:.3f} L, "
           f"10/10 1st overshoot {truth[2]:.2f} deg, 20/20 1st overshoot {truth[3]:.2f} deg")
-    added = {"Xudot": -ship.mass.m_x, "Yvdot": -ship.mass.m_y, "Nrdot": -ship.mass.J_z}
-    variants = [("V1 lar35, all free", FitSettings(h=1.0, known="model"), None),
-                ("V2 added masses fixed (MMG)", FitSettings(h=1.0, known="model"), added),
-                ("V3 V2 + ridge 1e-3", FitSettings(h=1.0, known="model", ridge=1e-3), added)]
+    pm = mmg_primed_priors(ship)
+    print("    added-mass priors (engine/priors.py; Clarke et al. 1983 sway/yaw, Soeding 1982 surge) vs MMG: "
+          + ", ".join(f"{k}' {pm[k]:.4f} vs {v:.4f} ({100 * (pm[k] / v - 1):+.0f} %)" for k, v in
+                      (("m_x", ship.mass.m_x / q), ("m_y", ship.mass.m_y / q), ("J_z", ship.mass.J_z / q / ship.L ** 2))))
+    print("    straight acceleration track (B, E): from 0.5 U0 at trim rps, 30 L/U0 long, same noise model")
 
     def errors(fig):
         e = [None] * 4
@@ -123,64 +206,61 @@ def part_a(n_seeds: int):
                 e[i] = fig[i] - truth[i]
         return e
 
-    def row(label, rows, fails, el=None):
-        cols = list(zip(*rows))
-        return (f"    {label:36s} {_pm(cols[0]):>15s} {_pm(cols[1]):>17s} {_pm(cols[2]):>18s} {_pm(cols[3]):>18s} "
-                f"{fails:8d}" + (f" {el:6.1f}" if el is not None else ""))
-
-    header = (f"    {'':36s} {'advance err %':>15s} {'tact. diam. err %':>17s} "
-              f"{'10/10 OS1 err deg':>18s} {'20/20 OS1 err deg':>18s} {'failed':>8s}")
-    print("\n    noise-free tracks (Richardson, no filter), one fit each")
-    print(header)
-    for set_name, tracks in (("10/10+20/20 both sides", base), ("+ 35/35 both sides", base + big)):
-        for vname, st, fx in variants:
-            e = errors(_predict_figures(fit(tracks, ship, TERMS, st, fixed=fx), ship))
-            print(row(f"{set_name}, {vname[:2]}", [e], int(any(v is None for v in e))))
-    results = {v[0]: {} for v in variants}
-    timing = {}
-    for label, rate in (("rtk", 1.0), ("rtk", 10.0), ("dgps", 1.0), ("dgps", 10.0)):
-        t0 = time.time()
-        for vname, _, _ in variants:
-            results[vname][(label, rate)] = ([], 0)
-        for seed in range(n_seeds):
-            noisy = [NoiseModel.preset(label, rate_hz=rate, seed=1000 * seed + k).apply(tr)
-                     for k, tr in enumerate(base)]
-            data = smoothed_regression_data(noisy, ship, variants[0][1], method="rts")
-            for vname, st, fx in variants:
+    def run(label, rate, seeds, configs):
+        out = {n: [] for n, _ in configs}
+        xud = {n: [] for n, _ in configs}
+        for seed in seeds:
+            nm = lambda k: NoiseModel.preset(label, rate_hz=rate, seed=1000 * seed + k)  # noqa: E731
+            noisy = [nm(k).apply(tr) for k, tr in enumerate(base)]
+            noisy_acc = nm(7).apply(acc)
+            cache = {}
+            for name, cfg in configs:
                 try:
-                    e = errors(_predict_figures(fit(noisy, ship, TERMS, st, data=data, fixed=fx), ship))
+                    res = _fit_config(cfg, noisy, noisy_acc, ship, cache, prior, truth_am)
+                    e = errors(_predict_figures(res, ship))
+                    xud[name].append(-res.coefficient_dict["Xudot"] / q)
                 except InputError:
                     e = [None] * 4
-                rows, fails = results[vname][(label, rate)]
-                rows.append(e)
-                results[vname][(label, rate)] = (rows, fails + int(any(v is None for v in e)))
-        timing[(label, rate)] = (time.time() - t0) / n_seeds
-    for vname, _, _ in variants:
-        print(f"\n    {vname}: fit set 10/10+20/20 both sides, RTS smoothing, {n_seeds} seeds "
-              "(failed = seeds with a diverged prediction; stats over the others)")
-        print(header + f" {'s/seed':>6s}")
-        for (label, rate), (rows, fails) in results[vname].items():
-            print(row(f"{label.upper()} {rate:g} Hz", rows, fails, timing[(label, rate)]))
-    # smoother comparison, DGPS 1 Hz, V3 settings
-    n_cmp = max(3, min(n_seeds, 5))
-    _, st3, fx3 = variants[2]
-    print(f"\n    smoother comparison: DGPS 1 Hz, V3 settings, {n_cmp} seeds (errors as above)")
-    print(header)
-    for method, kw in (("none", {}), ("ma", {"filter": "ma:5"}), ("savgol", {"filter": "savgol:21,3"}),
-                       ("rts", {})):
-        rows, fails = [], 0
-        for seed in range(n_cmp):
-            noisy = [NoiseModel.preset("dgps", rate_hz=1.0, seed=1000 * seed + k).apply(tr)
-                     for k, tr in enumerate(base)]
-            try:
-                data = smoothed_regression_data(noisy, ship, st3, method=method, **kw)
-                e = errors(_predict_figures(fit(noisy, ship, TERMS, st3, data=data, fixed=fx3), ship))
-            except InputError:
-                e = [None] * 4
-            fails += any(v is None for v in e)
-            rows.append(e)
-        name = method + (":" + kw["filter"].split(":")[1] if kw else "")
-        print(row(name, rows, fails))
+                out[name].append(e)
+        return out, xud
+
+    def score(rows):
+        sc = []
+        for e in rows:
+            if any(v is None for v in e):
+                sc.append(10.0)
+            else:
+                sc.append(max(abs(e[1]) / 3.0, abs(e[2]), abs(e[3])))
+        return float(np.mean(sc))
+
+    header = (f"    {'configuration':42s} {'advance err %':>15s} {'tact. diam. err %':>17s} "
+              f"{'10/10 OS1 err deg':>18s} {'20/20 OS1 err deg':>18s} {'div.':>5s} {'m_x fitted':>11s}")
+
+    def row(name, rows, xud, extra=""):
+        ok = [e for e in rows if not any(v is None for v in e)]
+        cols = list(zip(*ok)) if ok else [[]] * 4
+        fails = len(rows) - len(ok)
+        mx = f"{np.mean(xud):.4f}" if xud else "n/a"
+        return (f"    {name:42s} {_pm(cols[0]):>15s} {_pm(cols[1]):>17s} {_pm(cols[2]):>18s} "
+                f"{_pm(cols[3]):>18s} {fails:5d} {mx:>11s}{extra}")
+
+    print(f"\n    selection rule (fixed before the test seeds were run): {SELECTION_RULE}")
+    honest = [c for c in CONFIGS if not c[0].startswith("R")]
+    sel, _ = run("dgps", 1.0, SELECT_SEEDS, honest)
+    scores = {n: score(r) for n, r in sel.items()}
+    chosen = min(scores, key=scores.get)
+    print("    selection scores (DGPS 1 Hz, seeds 100-104): "
+          + ", ".join(f"{n.split()[0]} {s:.2f}" for n, s in scores.items()) + f"  ->  chosen: {chosen}")
+    seeds = range(n_seeds)
+    for label, rate in (("dgps", 1.0), ("rtk", 1.0)):
+        t0 = time.time()
+        res, xud = run(label, rate, seeds, CONFIGS)
+        print(f"\n    {label.upper()} {rate:g} Hz, seeds 0-{n_seeds - 1}: mean ± std over non-diverged seeds "
+              f"(div. = seeds with a diverged prediction); m_x fitted = -Xudot' used (MMG 0.022)  "
+              f"[{time.time() - t0:.0f} s]")
+        print(header)
+        for name, _ in CONFIGS:
+            print(row(name, res[name], xud[name], "   <- chosen" if name == chosen else ""))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -246,12 +326,20 @@ def part_b():
     h = 1.0 / math.sqrt(SIMMAN_SCALE)
     settings = FitSettings(h=h, known="model")
     added = {"Xudot": -ship.mass.m_x, "Yvdot": -ship.mass.m_y, "Nrdot": -ship.mass.J_z}
+    prior = added_mass_priors(ship)
     lar = TERMS
-    variants = [("lar35, all free", lar, None),
-                ("lar35, added masses fixed (MMG)", lar, added),
-                ("lar35 + Yuu, Nuu, added masses fixed", TermSet.from_names(list(lar.names) + ["Yuu", "Nuu"],
-                                                                             name="lar35+bias"), added)]
+    bias = TermSet.from_names(list(lar.names) + ["Yuu", "Nuu"], name="lar35+bias")
+    print("    added masses: 'priors' = engine/priors.py from L, B, T, C_b, displacement of kvlcc2_simman "
+          "(honest); 'MMG' = the MMG table values (reference only: not known for a real ship)")
+    variants = [("lar35, all free", lar, None, settings),
+                ("lar35, added masses = priors", lar, prior, settings),
+                ("lar35, priors, ridge 1e-3", lar, prior, FitSettings(h=h, known="model", ridge=1e-3)),
+                ("lar35 + Yuu, Nuu, priors", bias, prior, settings),
+                ("lar35 + Yuu, Nuu, priors, ridge 1e-3", bias, prior, FitSettings(h=h, known="model", ridge=1e-3)),
+                ("[ref] lar35, added masses = MMG", lar, added, settings),
+                ("[ref] lar35 + Yuu, Nuu, MMG", bias, added, settings)]
     cache = {}
+    choice = []
     for set_name, keys in HSVA_SETS.items():
         tracks = [hsva[k] for k in keys]
         cache[set_name] = (tracks, smoothed_regression_data(tracks, ship, settings, method="rts"))
@@ -261,12 +349,14 @@ def part_b():
               f"{'MARIN prediction OS1/OS2 err (deg)':>46s}")
         print(f"    {'':38s} " + " ".join(f"{k[2:]:>10s}" for k in HSVA_SELF) + "   | "
               + " ".join(f"{k:>11s}" for k in MARIN))
-        for vname, ts, fx in variants:
-            res = fit(tracks, ship, ts, settings, data=data, fixed=fx)
+        for vname, ts, fx, st in variants:
+            res = fit(tracks, ship, ts, st, data=data, fixed=fx)
             cells = []
+            self_err = []
             for k, (a, sw, first) in HSVA_SELF.items():
                 os_, why = _zz(res, ship, a, sw, first, 1.179, 10.23)
                 me = hsva_meas[k]
+                self_err.append(float("inf") if os_ is None else abs(os_[0] - me[0]))
                 cells.append("  diverged" if os_ is None else f"{os_[0] - me[0]:+5.1f}/{os_[1] - me[1]:+4.1f}")
             cells.append("  |")
             for k, v in marin.items():
@@ -274,6 +364,9 @@ def part_b():
                 me = v["measured"]
                 cells.append("   diverged" if os_ is None else f"{os_[0] - me[0]:+6.1f}/{os_[1] - me[1]:+4.1f}")
             print(f"    {vname:38s} " + " ".join(cells))
+            if set_name.startswith("S2") and not vname.startswith("[ref]"):
+                marin_os1 = [c.strip().split("/")[0] for c in cells[5:]]
+                choice.append((float(np.mean(self_err)), vname, marin_os1))
             line = []
             for side in ("starboard", "port"):
                 r = predict(res, ship, TurningCircle(35, side), speed=u_app, rps=n_app,
@@ -286,6 +379,12 @@ def part_b():
                 line.append(f"{side[:4]}: A {f('advance_L')}, Tr {f('transfer_L')}, TD {f('tactical_diameter_L')}")
             r2 = "/".join(f"{e.r2:.3f}" if e.r2 is not None else "n/a" for e in res.equations)
             print(f"    {'':38s} 35 deg turn (L): " + "; ".join(line) + f"   R^2 X/Y/N {r2}")
+    best = min(choice)
+    print(f"\n    selection rule (part b): a priori fit set S2; among the honest term/added-mass variants the lowest "
+          f"mean |OS1 error| of the HSVA self-prediction (MARIN never used): "
+          + ", ".join(f"{v} {e:.2f}" for e, v, _ in choice))
+    print(f"    -> chosen: {best[1]}; its MARIN OS1 errors " + ", ".join(f"{k} {e}" for k, e in zip(MARIN, best[2]))
+          + " deg (target within 2 deg)")
     print("\n    measured: HSVA " + ", ".join(f"{k[2:]} {v[0]:.2f}/{v[1]:.2f}" for k, v in hsva_meas.items())
           + "; MARIN " + ", ".join(f"{k} {v['measured'][0]:.2f}/{v['measured'][1]:.2f}" for k, v in marin.items()))
     print("    reference 35 deg turn (DESIGN §4, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical "

@@ -7,6 +7,7 @@ a session on any GUI/scene API (``server.gui``/``server.scene`` work like ``clie
 """
 from __future__ import annotations
 
+import signal
 import socket
 import sys
 import threading
@@ -24,20 +25,29 @@ from .session import Session
 DEFAULT_TRACKS = Path(__file__).resolve().parents[1] / "sample_tracks"
 
 
-def limit_blas_threads() -> None:
+def limit_blas_threads():
     """One BLAS thread: the regression matrices are tall and thin (thousands x <= 13), where a
     multi-threaded OpenBLAS only adds wake-up latency spikes (measured 1 ms -> up to 90 ms per SVD
     on 2 cores) next to the server's own threads.  Uses threadpoolctl when installed."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:                                            # pragma: no cover
-        return
-    threadpool_limits(limits=1, user_api="blas")
+        return None
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def freeze_startup_objects() -> None:
+    """Move everything alive after start-up (modules, plotly's validators, the tracks) out of the
+    cyclic garbage collector's reach: a full collection over them took up to 120 ms, landing in
+    random GUI updates."""
+    import gc
+    gc.collect()
+    gc.freeze()
 
 
 class Dashboard:
     def __init__(self, server, tracks, ship, *, debounce: float = 0.05):
-        limit_blas_threads()
+        self._blas = limit_blas_threads()
         if not tracks:
             raise InputError("the dashboard needs at least one track")
         self.server, self.tracks, self.ship = server, list(tracks), ship
@@ -45,8 +55,19 @@ class Dashboard:
         self.references = ReferenceCache(ship)       # MMG reference runs: shared, ship-only input
         self.sessions: dict = {}                      # client_id -> Session
         self._lock = threading.Lock()
+        freeze_startup_objects()
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
+
+    def close(self) -> None:
+        """Stop the sessions and restore the BLAS thread count (in-process use: tests, benchmarks)."""
+        with self._lock:
+            sessions, self.sessions = list(self.sessions.values()), {}
+        for s in sessions:
+            s.close()
+        if self._blas is not None:
+            self._blas.restore_original_limits()
+            self._blas = None
 
     def new_session(self, gui, scene, client=None) -> Session:
         return Session(gui, scene, self.ship, self.tracks, client=client, references=self.references,
@@ -85,8 +106,10 @@ class Dashboard:
 def _urls(host: str, port: int) -> list[str]:
     if host in ("0.0.0.0", "::", ""):
         names = ["127.0.0.1"]
-        try:
-            names.append(socket.gethostbyname(socket.gethostname()))
+        try:                       # the address of the default route (a UDP connect sends nothing)
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                s.connect(("10.255.255.255", 1))
+                names.append(s.getsockname()[0])
         except OSError:
             pass
         names.append(socket.gethostname())
@@ -111,9 +134,17 @@ def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name:
     return server, dash
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str = "kvlcc2") -> None:
     """Serve the dashboard, print its URL and block until Ctrl-C."""
     server, dash = serve(host, port, tracks_dir, ship_name)
+    try:                                  # `kill` stops it like Ctrl-C (only possible in the main thread)
+        signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:
+        pass
     actual = server.get_port()
     print(f"shipid dashboard: {len(dash.tracks)} track(s), ship {dash.ship.name}", flush=True)
     for url in _urls(host, actual):

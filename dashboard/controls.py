@@ -10,10 +10,11 @@ import math
 import threading
 import traceback
 
-from engine.identify import KNOWN_MODES
+from engine.identify import KNOWN_MODES, reference_primed
 from engine.terms import display_name, parse_term, preset, preset_names, si_unit
 
-from .pipeline import EQS, PREDICTION
+from .figures import pretty_unit
+from .pipeline import EQS
 
 FILTERS = ("none", "ma:3", "ma:5", "ma:9", "savgol:7,3", "savgol:11,3", "savgol:21,3", "savgol:41,3")
 SOLVERS = {"SVD (truncated)": "svd", "least squares (numpy lstsq)": "lstsq"}
@@ -220,6 +221,7 @@ class Controls:
             f.remove()
         self.eq_folders, self.coef_boxes = {}, {}
         ts = preset(preset_name)
+        ref = reference_primed(self.s.ship, ts.names) if self.s.ship.hull is not None else {}
         with self.tab_model:
             for i, eq in enumerate(EQS):
                 terms = ts.by_equation(eq)
@@ -229,9 +231,10 @@ class Controls:
                     grp = self.gui.add_button_group(f"{eq} terms", ("all", "none"))
                     grp.on_click(self._safe(functools.partial(self._on_all_none, eq)))
                     for t in terms:
-                        ref = ""
+                        r = ref.get(t.name)
+                        extra = f" · MMG reference {r:+.4g} (primed)" if r is not None else ""
                         box = self.gui.add_checkbox(t.name, t.name in enabled,
-                                                    hint=f"{display_name(t.name, 'unicode')} [{si_unit(t.name)}]{ref}")
+                                                    hint=f"{display_name(t.name, 'unicode')} [{pretty_unit(si_unit(t.name))}]{extra}")
                         box.on_update(self._safe(lambda e: self._on_terms()))
                         self.coef_boxes[t.name] = box
 

@@ -260,9 +260,10 @@ def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, predicti
     for stage, msg in errors:
         out.append(f"<div class='sid-err'><b>{html.escape(stage)}:</b> {html.escape(msg)}</div>")
     if prediction is not None and prediction.diverged:
-        out.append(f"<div class='sid-banner'><b>Prediction diverged</b> at t = {prediction.t_stop:.1f} s — "
-                   f"{html.escape(prediction.reason)}. The fitted set is unstable for this manoeuvre; the "
-                   "curves stop there.</div>")
+        why = prediction.reason.split(": ", 1)[-1] if ": " in prediction.reason else prediction.reason
+        out.append(f"<div class='sid-banner'><b>Prediction diverged at t = {prediction.t_stop:.1f} s</b> "
+                   f"({html.escape(why)}). The fitted set is unstable for this manoeuvre; the curves stop "
+                   "there.</div>")
     mr, mp = metrics_ref or {}, metrics_pred or {}
     kind = mr.get("manoeuvre") or mp.get("manoeuvre")
     rows = []

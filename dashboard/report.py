@@ -1,6 +1,6 @@
 """Self-contained HTML report of a session's current result: figures, tables, settings.
 
-plotly.js is embedded once (``include_plotlyjs=True`` on the first figure), so the file opens
+plotly.js (from the installed plotly package) is embedded once in the head, so the file opens
 offline and makes no network request.
 """
 from __future__ import annotations
@@ -10,6 +10,7 @@ import html
 import re
 
 import plotly.io as pio
+from plotly.offline import get_plotlyjs
 
 from . import figures as F
 from .pipeline import EQS, preview_dt
@@ -95,7 +96,7 @@ def build_report(session) -> str:
     divs = []
     for i, (name, fig, aspect) in enumerate(figs):
         fig.update_layout(height=int(1000 * aspect) if name != "Time series" else 900, width=None)
-        divs.append(pio.to_html(fig, include_plotlyjs=(i == 0), full_html=False, config={"displaylogo": False},
+        divs.append(pio.to_html(fig, include_plotlyjs=False, full_html=False, config={"displaylogo": False},
                                 default_width="100%"))
     when = _dt.datetime.now().isoformat(timespec="seconds")
     kv = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v))}</td></tr>" for k, v in settings_rows(session))
@@ -103,7 +104,9 @@ def build_report(session) -> str:
     parts = [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
         f"<title>shipid report — {html.escape(ship.name)} {html.escape(r.settings.preset)}</title>",
-        f"<style>{_CSS}</style></head><body>",
+        f"<style>{_CSS}</style>",
+        # plotly.js from the installed package, once, before any figure: the file works offline
+        f"<script type='text/javascript'>{get_plotlyjs()}</script></head><body>",
         f"<h1>shipid — hydrodynamic coefficients of {html.escape(ship.name)}</h1>",
         f"<div class='meta'>generated {when} by the shipid dashboard · L = {L:g} m, B = {B:g} m, "
         f"d = {ship.particulars.d:g} m, U = {ship.approach_speed:.4g} m/s, scale 1:{ship.scale:g}</div>",

@@ -149,8 +149,13 @@ class PlanView:
         self.markers = {}
         self.time_label = None
         self._grid_key = None
+        self.grid_step = None
         self._labels: dict = {}
         self._legend = ("reference", "prediction", "")
+        self._legend_box = None
+        self._note_key = None
+        self._drawn: dict = {}             # (track key, part) -> what it was drawn from
+        self._contours: dict = {}
         self.interval = 60.0
         outline = hull_outline(self.L, self.B)
         # marker outline in scene axes at psi = 0 (body x forward -> north = scene Y)
@@ -162,31 +167,43 @@ class PlanView:
 
     # -- drawing -------------------------------------------------------------------------
     def update(self, ref_df, pred_df, interval: float, ref_name: str, pred_name: str, stop_note: str = ""):
-        """Redraw tracks, contours, grid and legend."""
+        """Redraw what changed: tracks, contours, grid and legend (unchanged tracks are not resent)."""
         self.ref_df, self.pred_df = ref_df, pred_df
-        sc, p = self.scene, self.p
         self.box = bounds([ref_df], cap_df=pred_df)
         self._draw_grid()
-        for df, key, rgb, fill in ((ref_df, "ref", REF_RGB, REF_FILL), (pred_df, "pred", PRED_RGB, PRED_FILL)):
-            if df is None or len(df) < 2:
-                for n in ("track", "contours", "outlines"):
-                    sc.add_line_segments(f"{p}/{key}/{n}", np.zeros((1, 2, 3), np.float32), rgb, visible=False)
-                continue
-            sc.add_line_segments(f"{p}/{key}/track", track_segments(df, Z_TRACK), rgb, thickness=2.5 if key == "ref" else 2.2,
-                                 thickness_units="screen")
-        self._legend = (ref_name, pred_name, stop_note)
-        self._draw_legend(ref_name, pred_name, stop_note)
+        for df, key, rgb in ((ref_df, "ref", REF_RGB), (pred_df, "pred", PRED_RGB)):
+            self._draw_track(key, df, rgb)
+        if (ref_name, pred_name, stop_note) != self._legend or self._legend_box != self.box:
+            self._legend, self._legend_box = (ref_name, pred_name, stop_note), self.box
+            self._draw_legend(ref_name, pred_name, stop_note)
+            self._note_key = None
         self.set_interval(interval)
 
+    def _draw_track(self, key: str, df, rgb) -> None:
+        if self._drawn.get((key, "track"), False) is df:
+            return
+        self._drawn[(key, "track")] = df
+        name = f"{self.p}/{key}/track"
+        if df is None or len(df) < 2:
+            self.scene.add_line_segments(name, np.zeros((1, 2, 3), np.float32), rgb, visible=False)
+        else:
+            self.scene.add_line_segments(name, track_segments(df, Z_TRACK), rgb,
+                                         thickness=2.5 if key == "ref" else 2.2, thickness_units="screen")
+
     def set_interval(self, interval: float):
-        """Redraw the ship contours every `interval` seconds (and the legend that states it)."""
+        """Draw the ship contours every `interval` seconds (and the legend note that states it)."""
         sc, p = self.scene, self.p
         self.interval = float(interval)
-        polys = []
         for df, key, rgb, fill in ((self.ref_df, "ref", REF_RGB, REF_FILL), (self.pred_df, "pred", PRED_RGB, PRED_FILL)):
+            old = self._drawn.get((key, "contours"))
+            if old is not None and old[0] is df and old[1] == self.interval:
+                continue
+            self._drawn[(key, "contours")] = (df, self.interval)
             cp = contour_polygons(df, self.L, self.B, interval)
-            polys.append(cp)
+            self._contours[key] = cp
             if not cp:
+                sc.add_mesh_simple(f"{p}/{key}/contours", np.zeros((3, 3), np.float32), np.zeros((1, 3), np.uint32),
+                                   visible=False)
                 sc.add_line_segments(f"{p}/{key}/outlines", np.zeros((1, 2, 3), np.float32), rgb, visible=False)
                 continue
             v, f = polygons_mesh(cp, Z_CONTOUR)
@@ -194,8 +211,10 @@ class PlanView:
                                cast_shadow=False, receive_shadow=False, material="toon3")
             sc.add_line_segments(f"{p}/{key}/outlines", polygons_segments(cp, Z_CONTOUR + 0.2), rgb,
                                  thickness=1.2, thickness_units="screen")
-        self.contours = tuple(polys)
-        self._draw_note()
+        self.contours = (self._contours.get("ref", []), self._contours.get("pred", []))
+        if self._note_key != (self.interval, self.box):
+            self._note_key = (self.interval, self.box)
+            self._draw_note()
 
     def set_time(self, t: float):
         """Move the ship markers of both tracks to time t (hidden where a track has no data)."""
@@ -205,14 +224,17 @@ class PlanView:
             h = self.markers.get(key)
             if h is None:
                 v, f = polygons_mesh([self._marker_poly], 0.0)
+                # the prediction's marker is translucent and above, so a marker hidden under the
+                # other still shows where the two ships coincide
                 h = sc.add_mesh_simple(f"{p}/{key}/marker", v, f, color=rgb, side="double", cast_shadow=False,
-                                       receive_shadow=False, material="toon3")
+                                       receive_shadow=False, material="toon3",
+                                       opacity=0.7 if key == "pred" else None)
                 self.markers[key] = h
             if st is None:
                 h.visible = False
                 continue
             x, y, psi = st
-            h.position = (y, x, Z_MARKER)
+            h.position = (y, x, Z_MARKER + (0.5 if key == "pred" else 0.0))
             h.wxyz = heading_wxyz(psi)
             h.visible = True
         x0, y0, dx, dy = self._legend_xy()
@@ -235,6 +257,7 @@ class PlanView:
         if key == self._grid_key:
             return
         self._grid_key = key
+        self.grid_step = step
         sc, p = self.scene, self.p
         w, h = ge1 - ge0, gn1 - gn0
         sc.add_grid(f"{p}/grid", width=w, height=h, plane="xy", cell_size=step / 5, section_size=step,
@@ -280,7 +303,8 @@ class PlanView:
         for i, (name, rgb) in enumerate(((ref_name, REF_RGB), (pred_name, PRED_RGB))):
             y = y0 - i * dy
             seg = np.array([[[x0, y, 4.0], [x0 + dx, y, 4.0]]], np.float32)
-            sc.add_line_segments(f"{p}/legend/line{i}", seg, rgb, thickness=4, thickness_units="screen")
+            h = sc.add_line_segments(f"{p}/legend/line{i}", seg, rgb, thickness=4, thickness_units="screen")
+            self._labels[f"{p}/legend/line{i}"] = (h, True)      # overlay-only: hidden for renders
             self._label(f"{p}/legend/text{i}", name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
                          font_screen_scale=0.95)
         self._label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - 2.8 * dy, 4.0),

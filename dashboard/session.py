@@ -11,7 +11,6 @@ bar; every error becomes a notification and the worker carries on.
 from __future__ import annotations
 
 import itertools
-import math
 import re
 import shutil
 import sys
@@ -51,6 +50,7 @@ class Session:
         self.latencies: list = []         # s, first request of a batch -> all its outputs sent
         self.latencies_fit: list = []     # s, first request of a batch -> coefficients + SVD sent
         self.last_sent: list = []
+        self.stage_log: list = []         # per recompute: ((stage, seconds), ...)
         self.busy_count = self.compute_count = 0
         self.debounce, self.max_delay, self.busy_after = debounce, max_delay, busy_after
         self._lock = threading.RLock()
@@ -282,13 +282,17 @@ class Session:
         t0 = time.perf_counter()
         r = self.pipeline.run(settings, dict(self.tracks), on_fit=self._push_fit)
         self.compute_count += 1
+        t1 = time.perf_counter()
         self.last_sent = self.last_sent + self.panel.show(r)
+        t2 = time.perf_counter()
         old = self.result
         self.result = r
         self._update_plan(r, old, refit)
         if self.client is not None:
             self.client.flush()
         dt = time.perf_counter() - t0
+        self.stage_log.append(r.timings + (("figures", t2 - t1), ("plan view", time.perf_counter() - t2),
+                                            ("total", dt)))
         # status line and notifications
         if r.fit is None:
             self.controls.set_status("no fit — " + (r.errors[0][1] if r.errors else "?"), "#c92a2a")

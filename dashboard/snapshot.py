@@ -53,20 +53,24 @@ def _overlay(img: Image.Image, names, m_per_px: float | None, note: str) -> Imag
     return img
 
 
-def _ticks(img: Image.Image, centre, mpp: float) -> None:
+def _ticks(img: Image.Image, centre, mpp: float, step: float | None = None) -> None:
     """Coordinate labels (m) of the grid lines along the lower and left edges of a top-down image
     whose centre pixel shows scene point `centre` (east, north)."""
     d = ImageDraw.Draw(img)
     f = _font(11)
     W, H = img.size
     ce, cn = centre
-    step = nice_step(mpp * max(W, H), 8)
+    step = step or nice_step(mpp * max(W, H), 8)
+    while (W * mpp) / step > 7:                       # at most ~7 labels across
+        step *= 2
     for e in np.arange(math.ceil((ce - W / 2 * mpp) / step) * step, ce + W / 2 * mpp, step):
         x = W / 2 + (e - ce) / mpp
-        d.text((x + 3, H - 46), f"{e:.0f}", fill=(90, 90, 90), font=f)
+        if 20 < x < W - 260:                       # clear of the scale bar
+            d.text((x + 3, H - 46), f"{e:.0f}", fill=(90, 90, 90), font=f)
     for n in np.arange(math.ceil((cn - H / 2 * mpp) / step) * step, cn + H / 2 * mpp, step):
         y = H / 2 - (n - cn) / mpp
-        d.text((4, y + 2), f"{n:.0f}", fill=(90, 90, 90), font=f)
+        if 110 < y < H - 60:                       # clear of the legend and the east labels
+            d.text((4, y + 2), f"{n:.0f}", fill=(90, 90, 90), font=f)
     d.text((W / 2 - 40, H - 20), "y, east (m) →", fill=(60, 60, 60), font=f)
     d.text((4, 90), "↑ x, north (m)", fill=(60, 60, 60), font=f)
 
@@ -155,7 +159,7 @@ def plan_png(session) -> bytes:
     if img is None:
         img, mpp, centre = rasterise(ref_df, pred_df, session.ship.L, session.ship.particulars.B, iv)
     else:
-        _ticks(img, centre, mpp)
+        _ticks(img, centre, mpp, session.plan.grid_step)
     img = _overlay(img, names, mpp, note)
     buf = io.BytesIO()
     img.save(buf, format="PNG")

@@ -7,7 +7,6 @@ import inspect
 import io
 import json
 import socket
-import threading
 
 import numpy as np
 import plotly.graph_objects as go
@@ -18,7 +17,7 @@ viser = pytest.importorskip("viser")
 from engine.coeffile import from_dict
 from engine.simulate import SimResult
 from engine.terms import display_name
-from engine.track import write_track
+from engine.track import Track, write_track
 
 from dashboard import app as app_mod
 from dashboard import figures as F
@@ -38,6 +37,7 @@ def dash():
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     d = Dashboard(server, tracks, ship)
     yield d
+    d.close()
     server.stop()
 
 
@@ -122,7 +122,7 @@ def test_rank_slider_truncates_and_reports_unresolved_directions(session):
     assert eN.rank < 13 and eX.rank == 9
 
 
-def test_choosing_tracks_and_manoeuvre(session):
+def test_choosing_tracks_and_manoeuvre(session, monkeypatch):
     c = session.controls
     for name in ("acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard"):
         c.track_boxes[name].value = False
@@ -130,11 +130,23 @@ def test_choosing_tracks_and_manoeuvre(session):
     r = session.result
     assert dict(r.fit.provenance)["tracks"] == ("turning_35_starboard",)
     assert tuple(session.panel.forces_on.options) == ("(automatic)", "turning_35_starboard", "predicted manoeuvre")
-    # the turning-circle-only set is unstable in a 20/20 zig-zag (thesis §8.1): shown with time and reason
+    # a diverging prediction (the turning-circle-only set of thesis §8.1 does this in a 20/20
+    # zig-zag; forced here so the test does not depend on the engine's numerics) is shown with
+    # its time and reason, in the table, the status, a notification and the plan view
+    real = session.pipeline.predict
+
+    def diverging(*a):
+        sim = real(*a)
+        df = sim.track.data[sim.track.data["t_s"] <= 155.0].reset_index(drop=True)
+        return SimResult(Track(df, sim.track.meta), True, "diverged at t = 155.0 s: non-finite state", 155.0)
+    monkeypatch.setattr(session.pipeline, "predict", diverging)
     c.manoeuvre.value = "Zig-zag 20°/20° starboard"
     assert session.wait_idle(10)
     p = session.result.prediction
-    assert p.diverged and p.t_stop is not None
+    assert p.diverged and p.t_stop == 155.0
+    assert "non-finite state" in session.figures["imo"]
+    assert session.plan.pred_df["t_s"].iloc[-1] <= 155.0
+    monkeypatch.undo()
     assert "Prediction diverged" in session.figures["imo"] and f"{p.t_stop:.1f} s" in session.figures["imo"]
     assert any(t == "Prediction diverged" for t, _ in session.notifications)
     # no track at all: a notification, no crash; ticking one back refits
@@ -247,6 +259,7 @@ def test_exports(session):
     html = files["kvlcc2_lar35_report.html"].decode()
     assert html.count("Plotly.newPlot") >= 6 and "X<sub>uu</sub>" in html and "Differentiation step h" in html
     assert "cdn.plot.ly/plotly" not in html and "<script src=\"http" not in html     # plotly embedded
+    assert html.index("* plotly.js v") < html.index("Plotly.newPlot")                  # ... before any figure
     png = files["kvlcc2_lar35_plan_view.png"]
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     from PIL import Image

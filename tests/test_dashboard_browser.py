@@ -56,6 +56,7 @@ def served():
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
     dash = Dashboard(server, tracks, ship)
     yield f"http://127.0.0.1:{port}", dash
+    dash.close()
     server.stop()
 
 
