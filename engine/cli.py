@@ -226,6 +226,10 @@ def cmd_predict(args):
     _check_rudder_arg(args)
     result = load_fit(args.coeffs)
     ship = load_ship(args.ship)
+    unresolved = [u.words for e in result.equations for u in e.unresolved]
+    if unresolved:
+        sys.stderr.write(f"shipid: warning: the coefficient set has {len(unresolved)} unresolved direction(s) "
+                         f"(e.g. {unresolved[0]}); its predictions are not determined by the fitted data\n")
     if args.replay:
         from .model import replay_schedule
 

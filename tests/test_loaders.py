@@ -397,3 +397,20 @@ def test_load_track_shipid_and_errors(tmp_path):
     odd = tmp_path / "log.bin"
     odd.write_bytes(b"\x00\x01")
     _raises(lambda: load_track(odd), "cannot tell the file format")
+
+
+@pytest.mark.shared_data
+@needs_data
+@pytest.mark.parametrize("fname,fmt,ship", [("HSVA_CPMC_KVLCC2_Z_10_10_P.dat", "simman-hsva", "kvlcc2_simman"),
+                                            ("MARIN_FREE_KVLCC2_zz_20_m.dat", "auto", "kvlcc2_simman_full")])
+def test_shipid_metrics_cli_on_real_files(cli, fname, fmt, ship):
+    """The issue's check as users run it: `shipid metrics FILE --format ... --json` gives the
+    README's overshoots within 0.3 deg."""
+    import json
+
+    r = cli("metrics", DATA / fname, "--format", fmt, "--ship", ship, "--json")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    first, second = REFERENCE[fname]
+    assert m["overshoot_deg"][0] == pytest.approx(first, abs=0.3)
+    assert m["overshoot_deg"][1] == pytest.approx(second, abs=0.3)
