@@ -146,12 +146,26 @@ def _termset(args):
     return ts
 
 
+def _float(text, what):
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{what}: expected a number, got '{text}'") from None
+
+
 def _settings(args):
     from .identify import FitSettings, parse_rank
 
     if args.rank and args.rcond is not None:
         raise InputError("give either --rcond or --rank, not both")
-    return FitSettings(h=args.h, filter=args.filter, rcond=1e-9 if args.rcond is None else args.rcond,
+    rcond, rcond_eq = 1e-9, ()
+    if args.rcond is not None:
+        if "=" in args.rcond:
+            rcond_eq = tuple((k.strip(), _float(v, "--rcond")) for k, _, v in
+                             (p.partition("=") for p in args.rcond.split(",")))
+        else:
+            rcond = _float(args.rcond, "--rcond")
+    return FitSettings(h=args.h, filter=args.filter, rcond=rcond, rcond_eq=rcond_eq,
                        rank=parse_rank(args.rank), ridge=args.ridge, solver=args.solver, xg=args.xg,
                        known=args.known, trim_edges=args.trim_edges).validated()
 
@@ -293,7 +307,8 @@ def build_parser():
     f.add_argument("--exclude", action="append", default=[], metavar="NAME", help="switch off coefficients")
     f.add_argument("--h", type=float, default=None, metavar="S", help="differentiation step in s")
     f.add_argument("--filter", default="none", help="none | ma:N | savgol:N,P | rts (Kalman/RTS smoother, for measured tracks)")
-    f.add_argument("--rcond", type=float, default=None, help="relative singular-value threshold (default 1e-9)")
+    f.add_argument("--rcond", default=None,
+                   help="relative singular-value threshold (default 1e-9), or per equation X=r,Y=r,N=r")
     f.add_argument("--rank", default=None, help="rank per equation, e.g. X=8,Y=12,N=12")
     f.add_argument("--ridge", type=float, default=0.0, metavar="K", help="ridge factor on the scaled matrix")
     f.add_argument("--solver", choices=("svd", "lstsq"), default="svd")

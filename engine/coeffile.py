@@ -77,7 +77,7 @@ def to_dict(result: FitResult) -> dict:
         "units": {n: si_unit(n) for n in coeffs},
         "diagnostics": {e.equation: _eq_to_dict(e) for e in result.equations},
         "settings": {**{f.name: _jsonable(getattr(result.settings, f.name)) for f in fields(FitSettings)},
-                     "rank": dict(result.settings.rank)},
+                     "rank": dict(result.settings.rank), "rcond_eq": dict(result.settings.rcond_eq)},
         "provenance": {k: _jsonable(v) for k, v in result.provenance},
     }
 
@@ -123,8 +123,9 @@ def from_dict(doc: dict, where: str = "coefficients") -> FitResult:
         raise InputError(f"{where}: field 'diagnostics' is malformed ({e})") from None
     st = doc.get("settings", {})
     try:
-        settings = FitSettings(**{k: v for k, v in st.items() if k != "rank"},
-                               rank=tuple((k, int(v)) for k, v in st.get("rank", {}).items())).validated()
+        settings = FitSettings(**{k: v for k, v in st.items() if k not in ("rank", "rcond_eq")},
+                               rank=tuple((k, int(v)) for k, v in st.get("rank", {}).items()),
+                               rcond_eq=tuple((k, float(v)) for k, v in st.get("rcond_eq", {}).items())).validated()
     except TypeError as e:
         raise InputError(f"{where}: field 'settings': {e}") from None
     prov = tuple((k, _tuplify(v)) for k, v in doc.get("provenance", {}).items())

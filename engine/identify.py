@@ -44,7 +44,7 @@ class FitSettings:
     filter: 'none' | 'ma:N' | 'savgol:N,P' (applied to x, y, psi on the h-grid before Richardson
     differentiation) | 'rts' (Kalman/RTS smoother of the kinematic states, engine/smoothing.py:
     for measured, noisy tracks);
-    rcond: relative singular-value threshold (of the column-scaled matrix);
+    rcond: relative singular-value threshold (of the column-scaled matrix); rcond_eq: per equation;
     rank: optional {'X': n, 'Y': n, 'N': n} chosen rank per equation (overrides rcond);
     ridge: Tikhonov factor k on the column-scaled matrix (dimensionless, compare with s_i^2);
     solver: 'svd' or 'lstsq' (numpy least squares, as a cross-check; no truncation);
@@ -60,6 +60,7 @@ class FitSettings:
     filter: str = "none"
     rcond: float = 1e-9
     rank: tuple = ()          # (("X", 5), ("Y", 10)) -- hashable form of a dict
+    rcond_eq: tuple = ()      # (("Y", 1e-6),) per-equation thresholds overriding rcond
     ridge: float = 0.0
     solver: str = "svd"
     xg: bool = True
@@ -68,6 +69,9 @@ class FitSettings:
 
     def rank_for(self, eq: str) -> int | None:
         return dict(self.rank).get(eq)
+
+    def rcond_for(self, eq: str) -> float:
+        return dict(self.rcond_eq).get(eq, self.rcond)
 
     def validated(self) -> "FitSettings":
         if self.h is not None and not (math.isfinite(self.h) and self.h > 0):
@@ -84,6 +88,9 @@ class FitSettings:
             raise InputError(f"known must be one of {', '.join(KNOWN_MODES)}, got {self.known!r}")
         if not isinstance(self.trim_edges, int) or self.trim_edges < 0:
             raise InputError(f"trim_edges must be a whole number >= 0, got {self.trim_edges!r}")
+        for eq, r in self.rcond_eq:
+            if eq not in ("X", "Y", "N") or not (isinstance(r, (int, float)) and math.isfinite(r) and 0 <= r < 1):
+                raise InputError(f"rcond per equation must be given as X=r,Y=r,N=r with 0 <= r < 1, got {eq}={r}")
         for eq, n in self.rank:
             if eq not in ("X", "Y", "N") or not isinstance(n, int) or n < 0:
                 raise InputError(f"rank must be given as X=n,Y=n,N=n with n >= 0, got {eq}={n}")
@@ -411,7 +418,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
                               f"return the trivial balance (added masses ~ -m or +m); add a manoeuvre with "
                               f"propeller/rudder or external forces")
         ef = solve_equation(eq, A * sw[:, None], b * sw, [t.name for t in eq_terms],
-                            rcond=settings.rcond, rank=settings.rank_for(eq), ridge=settings.ridge,
+                            rcond=settings.rcond_for(eq), rank=settings.rank_for(eq), ridge=settings.ridge,
                             solver=settings.solver, primed_factors=pf, fixed=tuple(fx))
         m = ship.mass.m
         for n_, v_ in zip(ef.names, ef.values):
@@ -431,7 +438,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
     prov = (("tracks", tuple(t.name for t in tracks) if tracks else data.attrs.get("tracks", ())),
             ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship)))),
             ("filter", settings.filter), ("solver", settings.solver), ("rcond", settings.rcond),
-            ("rank", dict(settings.rank)), ("ridge", settings.ridge), ("xg", settings.xg),
+            ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge), ("xg", settings.xg),
             ("known", settings.known), ("trim_edges", settings.trim_edges), ("ship", ship.name),
             ("rows", int(len(data))),
             ("weights", tuple(weights) if weights is not None else None),

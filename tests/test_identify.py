@@ -289,3 +289,15 @@ def test_trim_edges_drops_one_sided_rows(ship, tracks):
     trimmed = regression_data([tracks["turning_35_starboard"]], ship, FitSettings(h=1.0, trim_edges=2))
     assert len(trimmed) == len(full) - 4
     assert trimmed[C.T].iloc[0] == full[C.T].iloc[2]
+
+
+def test_per_equation_threshold(ship, tracks, tmp_path):
+    """A threshold on Y alone truncates Y and leaves X and N untouched; it survives the JSON file."""
+    sel = [tracks["turning_35_starboard"], tracks["zigzag_20_20_starboard"]]
+    base = fit(sel, ship, preset("lar35"), FitSettings(h=1.0))
+    y = fit(sel, ship, preset("lar35"), FitSettings(h=1.0, rcond_eq=(("Y", 1e-2),)))
+    assert y.equation("Y").rank < base.equation("Y").rank
+    assert y.equation("X").values == base.equation("X").values and y.equation("N").rank == base.equation("N").rank
+    assert load_fit(save_fit(y, tmp_path / "y.json")) == y
+    with pytest.raises(InputError, match="per equation"):
+        FitSettings(rcond_eq=(("Y", 2.0),)).validated()
