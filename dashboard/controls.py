@@ -86,8 +86,13 @@ class Controls:
             with self.tracks_folder:
                 for name in session.tracks:
                     self._add_track_box(name)
-            self.upload = gui.add_upload_button("Upload track CSV", mime_type=".csv,text/csv",
-                                                hint="columns t_s, x_m, y_m, psi_deg, delta_deg, n_rps (DESIGN §3)")
+            self.upload_sign = gui.add_dropdown(
+                "CSV rudder +", ("starboard", "port"), initial_value="starboard",
+                hint="sign convention of an uploaded shipid CSV without sidecar: positive rudder turns to "
+                     "starboard (shipid, MMG) or to port (converted on loading). SIMMAN .dat files are detected.")
+            self.upload = gui.add_upload_button("Upload track (CSV or SIMMAN .dat)", mime_type=".csv,.dat,text/csv",
+                                                hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (DESIGN §3); "
+                                                     "or an HSVA / MARIN SIMMAN 2008 file")
             self.upload.on_upload(self._safe(self._on_upload))
             gui.add_markdown("**Manoeuvre to predict**")
             self.man_options = session.manoeuvre_options()
@@ -204,7 +209,7 @@ class Controls:
 
     def _on_upload(self, event):
         f = self.upload.value
-        name = self.s.add_upload(f.name, f.content)
+        name = self.s.add_upload(f.name, f.content, rudder_sign=self.upload_sign.value)
         if name is not None:
             with self.tracks_folder:
                 self._add_track_box(name)

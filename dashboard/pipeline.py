@@ -169,7 +169,7 @@ class Pipeline:
 
     def fit_settings(self, s: Settings, n_terms: dict) -> FitSettings:
         base = dict(h=s.h, filter=s.filter, known=s.known, ridge=float(s.ridge), xg=s.xg,
-                    solver=s.solver, rcond=s.rcond_for("X"))
+                    solver=s.solver, rcond_eq=tuple((eq, s.rcond_for(eq)) for eq in EQS))
         if s.truncation == "rank" and s.solver == "svd":
             rk = dict(s.rank)
             base["rank"] = tuple((eq, int(min(max(0, rk.get(eq, n_terms[eq])), n_terms[eq])))
@@ -186,21 +186,7 @@ class Pipeline:
         key = (data_key, s.terms, s.preset, fs, s.log_rcond if s.truncation == "threshold" else ())
 
         def make():
-            res = fit(sel, self.ship, terms, fs, data=data)
-            if s.truncation != "threshold" or s.solver != "svd":
-                return res
-            # Engine limitation: FitSettings has one relative threshold for all equations.  A
-            # different threshold per equation is applied as the equivalent rank (the singular
-            # values do not depend on the truncation), refitting only if some rank changes.
-            ranks = []
-            for e in res.equations:
-                if not e.singular_values:
-                    continue
-                thr = s.rcond_for(e.equation) * e.singular_values[0]
-                k = int(sum(1 for v in e.singular_values if v > thr))
-                if k != e.rank:
-                    ranks.append((e.equation, k))
-            return fit(sel, self.ship, terms, replace(fs, rank=tuple(ranks)), data=data) if ranks else res
+            return fit(sel, self.ship, terms, fs, data=data)
         return key, self._fits.get(key, make)
 
     def reference(self, s: Settings, tracks: dict) -> tuple[Track, str]:

@@ -25,7 +25,8 @@ from pathlib import Path
 from engine.coeffile import to_csv, to_json
 from engine.errors import InputError
 from engine.kinematics import track_kinematics
-from engine.track import Track, read_track
+from engine.loaders import load_track
+from engine.track import Track
 
 from .controls import Controls
 from .pipeline import Pipeline, Results, default_settings, manoeuvre_options
@@ -189,17 +190,26 @@ class Session:
         else:
             raise InputError(f"unknown export '{kind}'")
 
-    def add_upload(self, filename: str, content: bytes) -> str | None:
-        """Validate an uploaded track CSV; add it to this session only. Returns its name or None."""
+    def add_upload(self, filename: str, content: bytes, rudder_sign: str = "starboard") -> str | None:
+        """Validate an uploaded track (shipid CSV, or a SIMMAN 2008 HSVA/MARIN .dat file detected by
+        engine.loaders); add it to this session only. Returns its name or None.
+
+        rudder_sign: convention of a shipid CSV uploaded without its sidecar ('port' negates delta,
+        like a sidecar saying so would)."""
         base = Path(filename or "upload.csv").name
         safe = re.sub(r"[^A-Za-z0-9_.-]", "_", base) or "upload.csv"
-        if not safe.lower().endswith(".csv"):
-            self.notify("Upload rejected", f"{base}: expected a .csv track file", color="red", seconds=12.0)
+        if not safe.lower().endswith((".csv", ".dat")):
+            self.notify("Upload rejected", f"{base}: expected a .csv track or a SIMMAN .dat file", color="red",
+                        seconds=12.0)
             return None
         path = self._tmp / safe
         path.write_bytes(content)
         try:
-            tr = read_track(path)
+            tr = load_track(path)
+            if rudder_sign == "port" and tr.meta.rudder_sign == "starboard" and safe.lower().endswith(".csv"):
+                df = tr.data.copy()
+                df["delta_rad"] = -df["delta_rad"]
+                tr = Track(df, replace(tr.meta, rudder_sign="port"))
             track_kinematics(tr, self.settings.h)          # enough samples to differentiate?
         except InputError as e:
             self.notify("Upload rejected", str(e).replace(str(path), base), color="red", seconds=15.0)

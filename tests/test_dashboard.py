@@ -321,3 +321,23 @@ def test_imo_table_shows_divergence():
     sim = SimResult(track=None, diverged=True, reason="diverged at t = 206.0 s: non-finite state", t_stop=206.0)
     html = F.imo_table_html(None, None, sim)
     assert "206.0 s" in html and "non-finite state" in html
+
+
+def test_upload_port_convention_and_simman_file(session, tmp_path):
+    """A CSV written in the port-positive convention (no sidecar) is negated when the user says so;
+    a SIMMAN HSVA file is recognised by the engine loader (skipped without ../shared/data)."""
+    from conftest import SHARED_DATA
+
+    tr = session.tracks["zigzag_20_20_starboard"]
+    df = tr.data.copy()
+    df["delta_rad"] = -df["delta_rad"]                       # as a port-positive log would store it
+    from engine.track import TrackMeta
+    path = write_track(Track(df, TrackMeta(name="portlog")), tmp_path / "portlog.csv")
+    (tmp_path / "portlog.meta.json").unlink()                # uploaded alone, without its sidecar
+    name = session.add_upload("portlog.csv", path.read_bytes(), rudder_sign="port")
+    assert name == "portlog"
+    np.testing.assert_allclose(session.tracks[name].data["delta_rad"], tr.data["delta_rad"])
+    hsva = SHARED_DATA / "HSVA_CPMC_KVLCC2_Z_10_10_P.dat"
+    if hsva.is_file():
+        n2 = session.add_upload(hsva.name, hsva.read_bytes())
+        assert n2 is not None and session.tracks[n2].meta.manoeuvre == "zigzag"
