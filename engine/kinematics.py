@@ -476,21 +476,24 @@ def body_kinematics(t, x, y, psi, h, filter=FilterSpec("none")) -> pd.DataFrame:
     return out
 
 
-def track_kinematics(track: Track, h, filter=FilterSpec("none")) -> pd.DataFrame:
+def track_kinematics(track: Track, h, filter=FilterSpec("none"), *, kinematics=None) -> pd.DataFrame:
     """``body_kinematics`` on ``track.data`` plus its other numeric columns on the new grid.
 
     Columns such as delta_rad, n_rps, X_N, Y_N, N_Nm, thrust_N (and any other numeric column) are
     linearly interpolated onto the h-grid, unfiltered.  Velocity/acceleration columns already in the
     track (e.g. a simulator's u_mps) are replaced by the differentiated ones.  Non-numeric columns
-    are dropped.  ``attrs`` also carries the track name.
+    are dropped.  ``attrs`` also carries the track name.  kinematics: optional replacement for
+    ``body_kinematics`` with the signature (t, x, y, psi, h) (e.g. the RTS smoother).
     """
     df = track.data
     for col in (C.T, C.X, C.Y, C.PSI):
         if col not in df.columns:
             raise InputError(f"track '{track.name}' has no column '{col}'")
+    if kinematics is None:
+        kinematics = lambda t, x, y, psi, h_: body_kinematics(t, x, y, psi, h_, filter)  # noqa: E731
     try:
-        kin = body_kinematics(df[C.T].to_numpy(float), df[C.X].to_numpy(float),
-                              df[C.Y].to_numpy(float), df[C.PSI].to_numpy(float), h, filter)
+        kin = kinematics(df[C.T].to_numpy(float), df[C.X].to_numpy(float),
+                         df[C.Y].to_numpy(float), df[C.PSI].to_numpy(float), h)
     except InputError as e:
         raise InputError(f"track '{track.name}': {e}") from None
     t = df[C.T].to_numpy(float)
@@ -504,9 +507,9 @@ def track_kinematics(track: Track, h, filter=FilterSpec("none")) -> pd.DataFrame
             i = int(np.flatnonzero(~np.isfinite(vals))[0])
             raise InputError(f"track '{track.name}': column '{col}' non-finite at row {i}")
         extra[col] = np.interp(tg, t, vals)
+    attrs = dict(kin.attrs)
     if extra:
         kin = pd.concat([kin, pd.DataFrame(extra, index=kin.index)], axis=1)
-        kin.attrs["h_s"] = float(h)
-        kin.attrs["filter"] = str(parse_filter(filter))
+    kin.attrs.update(attrs)
     kin.attrs["track"] = track.name
     return kin

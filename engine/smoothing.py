@@ -60,7 +60,6 @@ __all__ = ["ChannelSmooth", "rts_smooth", "diff_noise_sigma", "smooth_states", "
            "smoothed_track_kinematics", "smoothed_regression_data", "METHODS"]
 
 METHODS = ("rts", "savgol", "ma", "none")
-_COMPUTED = (C.T, C.X, C.Y, C.PSI, C.U, C.V, C.R, C.UDOT, C.VDOT, C.RDOT)
 
 
 @dataclass(frozen=True)
@@ -397,29 +396,11 @@ def smoothed_kinematics(t, x, y, psi, h, method: str = "rts", *, filter=None, or
 
 def smoothed_track_kinematics(track: Track, h, method: str = "rts", **kw) -> pd.DataFrame:
     """``smoothed_kinematics`` on a Track plus its other numeric columns (delta, n, thrust, ...)
-    linearly interpolated onto the output grid, like ``kinematics.track_kinematics``."""
-    df = track.data
-    for col in (C.T, C.X, C.Y, C.PSI):
-        if col not in df.columns:
-            raise InputError(f"track '{track.name}' has no column '{col}'")
-    try:
-        kin = smoothed_kinematics(df[C.T].to_numpy(float), df[C.X].to_numpy(float),
-                                  df[C.Y].to_numpy(float), df[C.PSI].to_numpy(float), h, method, **kw)
-    except InputError as e:
-        raise InputError(f"track '{track.name}': {e}") from None
-    t = df[C.T].to_numpy(float)
-    tg = kin[C.T].to_numpy()
-    extra = {}
-    for col in df.columns:
-        if col in _COMPUTED or not pd.api.types.is_numeric_dtype(df[col]):
-            continue
-        extra[col] = np.interp(tg, t, df[col].to_numpy(float))
-    attrs = dict(kin.attrs)
-    if extra:
-        kin = pd.concat([kin, pd.DataFrame(extra, index=kin.index)], axis=1)
-    kin.attrs.update(attrs)
-    kin.attrs["track"] = track.name
-    return kin
+    linearly interpolated onto the output grid (``kinematics.track_kinematics`` with this smoother)."""
+    from .kinematics import track_kinematics
+
+    return track_kinematics(track, h, kinematics=lambda t, x, y, psi, h_: smoothed_kinematics(
+        t, x, y, psi, h_, method, **kw))
 
 
 def smoothed_regression_data(tracks: Sequence[Track], ship, settings=None, method: str = "rts",
