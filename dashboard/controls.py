@@ -10,6 +10,8 @@ import math
 import threading
 import traceback
 
+from engine.errors import InputError
+
 from engine.identify import KNOWN_MODES, reference_primed
 from engine.terms import display_name, parse_term, preset, preset_names, si_unit
 
@@ -118,7 +120,8 @@ class Controls:
         # ---- numerics
         with self.tab_num:
             self.h = gui.add_number("h (s)", float(st.h), min=0.01, max=60.0, step=0.01,
-                                    hint="differentiation step of the Richardson scheme (thesis: 1 s full scale)")
+                                    hint="differentiation step of the Richardson scheme (thesis: 1 s full scale); a multiple of "
+                                         "the tracks' sampling interval (1 s for the sample tracks)")
             self.h.on_update(self._safe(self._on_h))
             self.filter = gui.add_dropdown("Filter", FILTERS, initial_value=st.filter if st.filter in FILTERS else "none",
                                            hint="smoothing of x, y, ψ on the h-grid before differentiation "
@@ -272,7 +275,8 @@ class Controls:
     def _on_h(self, event):
         h = float(self.h.value)
         if not (math.isfinite(h) and h > 0):
-            raise ValueError(f"h must be > 0 s, got {h}")
+            raise InputError(f"h must be > 0 s, got {h:g}; the fit shown is still the one at h = "
+                             f"{self.s.settings.h:g} s")
         self.s.set(h=h)
 
     def _on_solver(self):

@@ -118,6 +118,7 @@ _TABLE_CSS = (
     ".sid-t{border-collapse:collapse;width:100%;font-size:11.5px;font-family:Inter,Helvetica,Arial,sans-serif}"
     ".sid-t th{background:#f1f3f5;text-align:right;padding:3px 6px;border-bottom:1px solid #ccc;position:sticky;top:0}"
     ".sid-t th:first-child,.sid-t td:first-child{text-align:left}"
+    ".sid-t th:last-child,.sid-t td:last-child{padding-right:18px}"  # clear of the panel's scrollbar
     ".sid-t td{padding:2px 6px;text-align:right;border-bottom:1px solid #eee;font-variant-numeric:tabular-nums;white-space:nowrap}"
     ".sid-t tr.eq td{background:#f8f9fa;font-weight:600;text-align:left;color:#333}"
     ".sid-t .u{color:#777;font-size:10.5px}"
@@ -244,7 +245,7 @@ def unresolved_markdown(result) -> str:
 
 _TURN_ROWS = (("advance_L", "Advance", "L"), ("transfer_L", "Transfer", "L"),
               ("tactical_diameter_L", "Tactical diameter", "L"),
-              ("steady_turning_diameter_m", "Steady turning diameter", "m"),
+              ("steady_turning_diameter_L", "Steady turning diameter", "L"),
               ("time_to_90_s", "Time to 90° heading change", "s"),
               ("time_to_180_s", "Time to 180° heading change", "s"),
               ("initial_turning_distance_L", "Distance to 10° heading change", "L"))
@@ -296,7 +297,7 @@ def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, predicti
         for k in keys:
             a, b = imo_r.get(k) or {}, imo_p.get(k) or {}
             lim = a.get("limit", b.get("limit"))
-            unit = a.get("unit", b.get("unit", ""))
+            unit = {"deg": "°"}.get(a.get("unit", b.get("unit", "")), a.get("unit", b.get("unit", "")))
 
             def cell(c):
                 if not c or c.get("value") is None:

@@ -253,6 +253,12 @@ class PlanView:
         pad = 1.5 * span
         ge0, ge1 = math.floor((e0 - pad) / step) * step, math.ceil((e1 + pad) / step) * step
         gn0, gn1 = math.floor((n0 - pad) / step) * step, math.ceil((n1 + pad) / step) * step
+        # viser draws section lines outward from the grid's centre: an even number of sections puts
+        # the centre, and so every section line, on a multiple of the step (under the labels)
+        if round((ge1 - ge0) / step) % 2:
+            ge1 += step
+        if round((gn1 - gn0) / step) % 2:
+            gn1 += step
         key = (ge0, ge1, gn0, gn1, step) + tuple(round(v / step, 1) for v in self.box)
         if key == self._grid_key:
             return

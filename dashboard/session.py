@@ -307,7 +307,10 @@ class Session:
         if r.fit is None:
             self.controls.set_status("no fit — " + (r.errors[0][1] if r.errors else "?"), "#c92a2a")
         elif r.prediction is not None and r.prediction.diverged:
-            self.controls.set_status(f"fitted; prediction {r.prediction.reason} ({dt * 1000:.0f} ms)", "#e8590c")
+            self.controls.set_status(f"fitted; prediction {r.prediction.reason} · {dt * 1000:.0f} ms", "#e8590c")
+        elif any(e.warnings for e in r.fit.equations):
+            w = next(f"{e.equation}: {e.warnings[0]}" for e in r.fit.equations if e.warnings)
+            self.controls.set_status(f"fitted with a warning — {w} · {dt * 1000:.0f} ms", "#e8590c")
         else:
             n = len(r.fit.coefficients)
             self.controls.set_status(f"fitted {n} coefficients on {len(settings.tracks)} track(s), "

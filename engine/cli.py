@@ -26,8 +26,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INPUT)
 
 
-def _add_manoeuvre_args(p, required=True):
-    p.add_argument("--ship", default="kvlcc2", help="ship preset name or TOML path (default kvlcc2)")
+def _add_manoeuvre_args(p, required=True, ship_default="kvlcc2"):
+    p.add_argument("--ship", default=ship_default,
+                   help=f"ship preset name or TOML path (default {ship_default or 'the one the set was fitted for'})")
     p.add_argument("--manoeuvre", required=required, choices=("turning", "zigzag", "acceleration"))
     p.add_argument("--rudder", type=float, default=None, metavar="DEG",
                    help="rudder angle in deg (turning default 35, zigzag default 10)")
@@ -108,8 +109,8 @@ def cmd_metrics(args):
     from .metrics import track_metrics
     from .ship import load_ship
 
-    ship = load_ship(args.ship)
     track = _load_tracks([args.file], args.format, args.mapping)[0]
+    ship = _ship_for(args.ship, [track])
     m = track_metrics(track, ship.L)
     if args.json:
         print(json.dumps(m, default=_json_default))
@@ -144,6 +145,28 @@ def _termset(args):
     if args.exclude:
         ts = ts.without([n for e in args.exclude for n in e.split(",") if n])
     return ts
+
+
+def _ship_for(arg: str | None, tracks, what: str = "track"):
+    """The ship: --ship, else the one named in the tracks' metadata (kvlcc2 if none).  A --ship at
+    another scale than a track says it was recorded at is an error (lengths, masses would be wrong);
+    another ship at the same scale is a warning."""
+    from .ship import load_ship
+
+    named = {t.meta.ship for t in tracks if t.meta.ship}
+    if arg is None:
+        if len(named) > 1:
+            raise InputError(f"the {what}s name different ships ({', '.join(sorted(named))}): give --ship")
+        arg = named.pop() if named else "kvlcc2"
+    ship = load_ship(arg)
+    for t in tracks:
+        if t.meta.scale and abs(t.meta.scale / ship.scale - 1) > 1e-6:
+            raise InputError(f"{what} '{t.name}' is at scale 1:{t.meta.scale:g} but ship '{ship.name}' is at "
+                             f"1:{ship.scale:g}: choose a ship preset of the same scale with --ship")
+        if t.meta.ship and t.meta.ship != ship.name:
+            sys.stderr.write(f"shipid: warning: {what} '{t.name}' was recorded for ship '{t.meta.ship}', "
+                             f"using '{ship.name}'\n")
+    return ship
 
 
 def _float(text, what):
@@ -198,7 +221,6 @@ def cmd_fit(args):
     from .identify import fit
     from .ship import load_ship
 
-    ship = load_ship(args.ship)
     ts = _termset(args)
     settings = _settings(args)
     fixed = None
@@ -212,6 +234,7 @@ def cmd_fit(args):
                 raise InputError(f"--fix-names: {', '.join(missing)} not in {args.fix}")
             fixed = {n: fixed[n] for n in names}
     tracks = _load_tracks(args.tracks, args.format, args.mapping)
+    ship = _ship_for(args.ship, tracks)
     out = Path(args.out)
     _check_out(out, args.force)
     if args.csv:
@@ -239,7 +262,10 @@ def cmd_predict(args):
 
     _check_rudder_arg(args)
     result = load_fit(args.coeffs)
-    ship = load_ship(args.ship)
+    if args.ship is not None and args.ship != result.ship:
+        raise InputError(f"{args.coeffs} was fitted for ship '{result.ship}', not '{args.ship}': its SI "
+                         f"coefficients belong to that ship's size and mass (omit --ship or refit)")
+    ship = load_ship(result.ship if args.ship is None else args.ship)
     unresolved = [u.words for e in result.equations for u in e.unresolved]
     if unresolved:
         sys.stderr.write(f"shipid: warning: the coefficient set has {len(unresolved)} unresolved direction(s) "
@@ -288,7 +314,7 @@ def build_parser():
 
     m = sub.add_parser("metrics", help="IMO manoeuvre characteristics of a track")
     m.add_argument("file", metavar="FILE.csv")
-    m.add_argument("--ship", default="kvlcc2")
+    m.add_argument("--ship", default=None, help="ship preset (default: the track's, else kvlcc2)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
     m.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
     m.add_argument("--mapping", metavar="MAP.json", help=map_help)
@@ -302,7 +328,7 @@ def build_parser():
 
     f = sub.add_parser("fit", help="identify coefficients from tracks")
     f.add_argument("tracks", nargs="+", metavar="TRACK.csv")
-    f.add_argument("--ship", default="kvlcc2")
+    f.add_argument("--ship", default=None, help="ship preset (default: the tracks', else kvlcc2)")
     f.add_argument("--set", default="lar35", help="preset (lar35, taylor3, linear), a file, or NAME,NAME,...")
     f.add_argument("--exclude", action="append", default=[], metavar="NAME", help="switch off coefficients")
     f.add_argument("--h", type=float, default=None, metavar="S", help="differentiation step in s")
@@ -329,7 +355,7 @@ def build_parser():
 
     pr = sub.add_parser("predict", help="simulate a manoeuvre with a fitted coefficient set")
     pr.add_argument("coeffs", metavar="COEFFS.json")
-    _add_manoeuvre_args(pr, required=False)
+    _add_manoeuvre_args(pr, required=False, ship_default=None)
     pr.add_argument("--replay", metavar="TRACK.csv", help="replay this track's rudder and rps (instead of --manoeuvre)")
     pr.add_argument("--format", default="auto", choices=fmts, help=fmt_help)
     pr.add_argument("--mapping", metavar="MAP.json", help=map_help)

@@ -68,7 +68,7 @@ def _prop_rudder(P, u, v, r, delta, n):
     D = P[8]
     nD = max(n, 1e-12) * D
     J = u_P / nD
-    KT = P[12] + P[13] * J + P[14] * J * J
+    KT = max(P[12] + P[13] * J + P[14] * J * J, 0.0)   # as mmg.py: no braking beyond K_T = 0
     thrust = rho * n * n * D ** 4 * KT
     X_P = (1.0 - P[9]) * thrust
     eta = D / P[19]
@@ -215,7 +215,7 @@ def run(kind, P, pc, peq, pfac, minv, pr, ext, euler, state0, delta0, delta_cmd,
     states = np.empty((n_steps + 1, 6))
     deltas = np.empty(n_steps + 1)
     nvals = np.empty(n_steps + 1)
-    rev = np.empty(max(max_rev, 0) + 64)
+    rev = np.empty(n_steps + 1)   # at most one reversal per step
     n_rev = 0
     s = state0.copy()
     states[0] = s

@@ -115,9 +115,15 @@ def parse_rank(spec: str | None) -> tuple:
     return tuple(out)
 
 
-def default_h(ship: Ship) -> float:
-    """1 s at full scale (thesis ch. 7), Froude-scaled to the ship's scale."""
-    return 1.0 / math.sqrt(ship.scale)
+def default_h(ship: Ship, tracks: Sequence[Track] = ()) -> float:
+    """1 s at full scale (thesis ch. 7), Froude-scaled to the ship's scale; not finer than the
+    coarsest sampling interval of the tracks (e.g. a 2 s simulated track is differentiated at 2 s)."""
+    h = 1.0 / math.sqrt(ship.scale)
+    for tr in tracks:
+        t = tr.data[C.T].to_numpy() if C.T in tr.data else np.zeros(0)
+        if t.size > 1:
+            h = max(h, float(np.median(np.diff(t))))
+    return h
 
 
 # ----------------------------------------------------------------------------- regression data
@@ -134,6 +140,12 @@ def known_forces(kin: pd.DataFrame, ship: Ship, mode: str, where: str = "track")
     for col in (C.DELTA, C.N_PROP):
         if col not in kin.columns:
             raise InputError(f"{where}: known forces from the propeller/rudder models need column {col}")
+    n = kin[C.N_PROP].to_numpy()
+    if np.any(n < 0):
+        i = int(np.flatnonzero(n < 0)[0])
+        raise InputError(f"{where}: column n_rps is negative ({n[i]:g} rps at t = {kin[C.T].iloc[i]:g} s): the "
+                         f"MMG K_T polynomial is for forward thrust only (no four-quadrant propeller model); "
+                         f"cut the astern part of the track or supply known forces (X_N, Y_N, N_Nm)")
     X_P, X_R, Y_R, N_R, _ = MMGModel(ship).propeller_rudder(
         kin[C.U].to_numpy(), kin[C.V].to_numpy(), kin[C.R].to_numpy(), kin[C.DELTA].to_numpy(),
         kin[C.N_PROP].to_numpy(), ARRAY)
@@ -167,7 +179,7 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
         raise InputError("no tracks selected for the fit")
     if weights is not None and len(weights) != len(tracks):
         raise InputError(f"{len(weights)} weights given for {len(tracks)} tracks")
-    h = settings.h if settings.h is not None else default_h(ship)
+    h = settings.h if settings.h is not None else default_h(ship, tracks)
     parts = []
     for i, tr in enumerate(tracks):
         kin = kinematics(tr, h) if kinematics is not None else _kinematics(tr, h, settings.filter)
@@ -231,17 +243,29 @@ class EquationFit:
     warnings: tuple = ()
 
 
-def _describe(weights: list[tuple[str, float]], s: float, zero_cols: set, by_rank: bool = False) -> str:
+def _signed(weights) -> str:
+    """'Y|r|v + 0.5·Yuv - 0.107·Yrrv' (primed), at most four terms."""
+    out = ""
+    for k, (n, w) in enumerate(weights[:4]):
+        sign = ("-" if w < 0 else "") if k == 0 else (" - " if w < 0 else " + ")
+        out += f"{sign}{abs(w):.3g}·{n}'"
+    return out + (" ..." if len(weights) > 4 else "")
+
+
+def _describe(weights: list[tuple[str, float]], s: float, zero_cols: set, by_rank: bool = False,
+              rel: float = 0.0) -> str:
+    """Plain words for a discarded direction; rel = s / s_max."""
     names = [n for n, _ in weights]
     if by_rank:
-        lead = " + ".join(f"{w:.3g}·{n}" for n, w in weights[:4]) + (" ..." if len(weights) > 4 else "")
         return (f"discarded by the chosen rank (singular value {s:.2e}, not negligible): the fit sets the "
-                f"direction {lead} to zero rather than estimating it")
+                f"direction {_signed(weights)} to zero rather than estimating it")
+    if len(weights) == 1 and names[0] in zero_cols:
+        return f"{names[0]} cannot be determined: its regressor is identically zero in these data"
+    if rel > 1e-8:   # below the user's threshold but not negligible
+        return (f"weakly determined: the direction {_signed(weights)} has singular value {s:.2e} "
+                f"({rel:.1e} of the largest), below the threshold; the fit sets it to zero")
     if len(weights) == 1:
-        n = names[0]
-        if n in zero_cols:
-            return f"{n} cannot be determined: its regressor is identically zero in these data"
-        return f"{n} is not determined by these data (singular value {s:.2e})"
+        return f"{names[0]} is not determined by these data (singular value {s:.2e})"
     if len(weights) == 2:
         (a, wa), (b, wb) = weights
         # x -> x + t d leaves A x unchanged; the determined combination is orthogonal: wb*a - wa*b
@@ -249,8 +273,7 @@ def _describe(weights: list[tuple[str, float]], s: float, zero_cols: set, by_ran
         sign = "+" if k >= 0 else "-"
         return (f"{a} and {b} are not separable: only {a} {sign} {abs(k):.3g}·{b} (primed) is determined; "
                 f"the data cannot tell them apart")
-    lead = ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")
-    return f"the combination of {lead} shown is not determined (nearly collinear regressors)"
+    return f"the direction {_signed(weights)} is not determined (nearly collinear regressors)"
 
 
 def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], *,
@@ -260,6 +283,8 @@ def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], 
     """Solve A x = b for one equation with column scaling and truncated SVD (+ ridge); diagnostics."""
     n_rows, n_cols = A.shape
     names = tuple(names)
+    if n_rows == 0:
+        raise InputError(f"equation {eq}: no regression rows")
     pf = np.ones(n_cols) if primed_factors is None else np.asarray(primed_factors, float)
     if n_cols == 0:
         return EquationFit(eq, (), (), (), (), float("nan"), float("nan"), 0, 0.0,
@@ -325,7 +350,8 @@ def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], 
         comb = " ".join(f"{'+' if w >= 0 else '-'} {abs(w):.3f}·{n}'" for n, w in sig).lstrip("+ ")
         by_rank = rank is not None and s[i] > max(rcond, np.finfo(float).eps * max(A.shape)) * s_max
         unresolved.append(Unresolved(combination=comb, singular_value=float(s[i]), weights=tuple(sig),
-                                     words=_describe(sig, float(s[i]), zero_cols, by_rank)))
+                                     words=_describe(sig, float(s[i]), zero_cols, by_rank,
+                                                     float(s[i]) / s_max if s_max > 0 else 0.0)))
     if zero_cols:
         warnings.append("regressor identically zero: " + ", ".join(sorted(zero_cols)))
     return EquationFit(eq, names, tuple(float(a) for a in x), tuple(float(a) for a in se),
@@ -386,13 +412,22 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
         raise InputError("the coefficient set is empty: switch on at least one coefficient")
     if data is None:
         data = regression_data(tracks, ship, settings, weights)
+    if "weight" in data and np.any(data["weight"].to_numpy() == 0):   # rows that do not count
+        attrs = dict(data.attrs)
+        data = data.loc[data["weight"].to_numpy() > 0].reset_index(drop=True)
+        data.attrs.update(attrs)
+    if len(data) == 0:
+        raise InputError("no regression rows: every selected track has weight 0 or no samples")
     fixed = dict(fixed or {})
     fixed_terms = {}
+    spelling = {t.key: t.name for t in terms}
     for name, val in fixed.items():
         t = parse_term(name)
-        if not math.isfinite(float(val)):
+        if not isinstance(val, (int, float)) or not math.isfinite(float(val)):
             raise InputError(f"fixed coefficient {name} is not finite")
-        fixed_terms[name] = (t, float(val))
+        name = spelling.get(t.key, name)        # Xvur fixed in a set that spells it Xrvu
+        fixed_terms[name] = (parse_term(name), float(val))
+    fixed_keys = {t.key for t, _ in fixed_terms.values()}
     rhs = rigid_body_side(data, ship, settings.xg)
     known = {"X": data[KX].to_numpy(), "Y": data[KY].to_numpy(), "N": data[KN].to_numpy()}
     sw = np.sqrt(data["weight"].to_numpy()) if "weight" in data else np.ones(len(data))
@@ -406,7 +441,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
             if t.equation == eq:
                 b = b - val * regressor(t, data)
                 fx.append((name, val))
-        eq_terms = [t for t in terms.by_equation(eq) if t.name not in fixed_terms]
+        eq_terms = [t for t in terms.by_equation(eq) if t.key not in fixed_keys]
         A = (np.column_stack([regressor(t, data) for t in eq_terms]) if eq_terms
              else np.zeros((len(data), 0)))
         if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
@@ -420,6 +455,9 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
         ef = solve_equation(eq, A * sw[:, None], b * sw, [t.name for t in eq_terms],
                             rcond=settings.rcond_for(eq), rank=settings.rank_for(eq), ridge=settings.ridge,
                             solver=settings.solver, primed_factors=pf, fixed=tuple(fx))
+        if np.any(sw != 1.0) and len(ef.values):   # report the residual in N (N m), not weighted
+            res_u = b - A @ np.asarray(ef.values)
+            ef = replace(ef, residual_rms=float(np.sqrt(np.mean(res_u ** 2))))
         m = ship.mass.m
         for n_, v_ in zip(ef.names, ef.values):
             if parse_term(n_).acceleration is not None and n_[1:] in ("udot", "vdot") and abs(abs(v_) / m - 1) < 0.02:
@@ -436,7 +474,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
     for n in names:
         primed[n] = coeffs[n] * nondimensional_factor(parse_term(n), rho, L, d, U)
     prov = (("tracks", tuple(t.name for t in tracks) if tracks else data.attrs.get("tracks", ())),
-            ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship)))),
+            ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship, tracks)))),
             ("filter", settings.filter), ("solver", settings.solver), ("rcond", settings.rcond),
             ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge), ("xg", settings.xg),
             ("known", settings.known), ("trim_edges", settings.trim_edges), ("ship", ship.name),

@@ -451,6 +451,15 @@ def body_kinematics(t, x, y, psi, h, filter=FilterSpec("none")) -> pd.DataFrame:
             # spikes (KVLCC2 at h = 0.5 s on 1 s data: Xudot' comes out +0.29 instead of -0.022)
             raise InputError(f"differentiation step h = {h:g} s is finer than the track's sampling "
                              f"interval ({dt_med:g} s): choose h >= {dt_med:g} s")
+        d = np.diff(tt)
+        k = h / dt_med
+        if np.all(np.abs(d - dt_med) <= 1e-6 * dt_med) and abs(k - round(k)) > 1e-6:
+            # uniform input and h not a multiple of its step: linear interpolation between samples
+            # would put kinks into x, y, psi that the second derivative amplifies by 1/h^2
+            # (zig-zag sample, h = 1.5 s on 1 s data: vdot error 43 % of the signal)
+            lo, hi = math.floor(k) * dt_med, math.ceil(k) * dt_med
+            raise InputError(f"differentiation step h = {h:g} s is not a multiple of the track's uniform "
+                             f"sampling interval ({dt_med:g} s): choose e.g. h = {lo:g} s or {hi:g} s")
         tg = _grid(tt, h)
         xs, ys, ps = (np.interp(tg, tt, a) for a in (xs, ys, ps))
         tt = tg

@@ -700,6 +700,7 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
                    advance_L=_f(tm.advance_L), transfer_L=_f(tm.transfer_L),
                    tactical_diameter_L=_f(tm.tactical_diameter_L),
                    steady_turning_diameter_m=tm.steady_turning_diameter_m,
+                   steady_turning_diameter_L=_f(tm.steady_turning_diameter_L),
                    time_to_90_s=tm.time_to_90_s, time_to_180_s=tm.time_to_180_s)
         notes += list(tm.notes)
         t, d = _columns(df, (C.T, C.DELTA))

@@ -2,14 +2,16 @@
 
 One formula serves two back ends: `_MathOps` (Python floats, fast inside the fixed-step integrator)
 and `_ArrayOps` (numpy arrays, to evaluate the known propeller/rudder forces on a whole measured
-track).  The formulas are written in dimensional form (v'^2 U^2 = v^2 ...) so that U -> 0 stays
-finite, and the rudder inflow is written so that J -> 0 is exact:
+track).  The formulas are written in dimensional form (v'^2 U^2 = v^2 ...) so that no division by
+U is needed where the MMG polynomial allows it (the cubic terms still go as 1/U: the model is not
+meant for a ship at rest), and the rudder inflow is written so that J -> 0 is exact:
 
     u_P sqrt(1 + 8 K_T / (pi J^2)) = sqrt(u_P^2 + 8 K_T n^2 D^2 / pi)
 
 (a known peer gets the bollard limit J = 0 dimensionally wrong).  Limits of validity: the K_T
-polynomial is for forward thrust; astern motion (u < 0) is clamped to u_P = 0 and negative rps are
-rejected by the simulator (a four-quadrant propeller model would be needed).
+polynomial is for forward thrust; astern motion (u < 0) is clamped to u_P = 0, K_T to >= 0, and
+negative rps are rejected by the simulator and the identification (a four-quadrant propeller model
+would be needed).
 """
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InputError
 from .ship import Ship
 
 _TINY_U = 1e-9   # m/s, guards divisions by U when the ship is at rest
@@ -79,7 +82,9 @@ class MMGModel:
         u_P = ops.maximum(u, 0.0) * one_minus_wP          # astern motion clamped (see module doc)
         nD = ops.maximum(n, _TINY_N) * pr.D_P
         J = u_P / nD
-        K_T = pr.k0 + pr.k1 * J + pr.k2 * J * J
+        # beyond K_T = 0 (J > ~0.77 for KVLCC2) the forward-thrust polynomial would brake the ship:
+        # clamp at 0 (no thrust), which is also the continuous n -> 0 limit (DESIGN §5)
+        K_T = ops.maximum(pr.k0 + pr.k1 * J + pr.k2 * J * J, 0.0)
         thrust = rho * n * n * pr.D_P ** 4 * K_T
         X_P = (1.0 - pr.t_P) * thrust
         # rudder inflow (eqs. 22-26), exact at J = 0
@@ -101,7 +106,8 @@ class MMGModel:
         """MMG hull forces (X_H, Y_H, N_H), Yasukawa & Yoshimura (2015) eqs. 9-11, dimensional form."""
         h, p = self.ship.hull, self.ship.particulars
         if h is None:
-            raise ValueError(f"ship '{self.ship.name}' has no MMG hull derivatives")
+            raise InputError(f"ship '{self.ship.name}' has no MMG hull derivatives (section [hull] of its "
+                             f"ship file): it cannot be simulated with the MMG reference model")
         L = p.L_pp
         q = 0.5 * p.rho * L * p.d
         U2 = u * u + v * v
@@ -161,7 +167,6 @@ def trim_rps(ship: Ship, speed: float | None = None) -> float:
 
     U = ship.approach_speed if speed is None else float(speed)
     if not U > 0:
-        from .errors import InputError
         raise InputError(f"speed must be > 0 m/s, got {U}")
     model = MMGModel(ship)
     X_H = model.hull(U, 0.0, 0.0)[0]
@@ -173,5 +178,6 @@ def trim_rps(ship: Ship, speed: float | None = None) -> float:
     while surplus(hi) < 0:
         hi *= 2.0
         if hi > 1e4:
-            raise ValueError("cannot trim: propeller cannot overcome resistance")
+            raise InputError(f"ship '{ship.name}': cannot trim rps for {U} m/s: the propeller [propeller] "
+                             f"cannot overcome the hull resistance [hull] R0 at any rps")
     return brentq(surplus, 1e-6, hi, xtol=1e-14, rtol=1e-14)

@@ -118,20 +118,27 @@ def _hermite_root(g0, g1, dg0, dg1, dt):
     return 0.5 * (lo + hi)
 
 
-class _Divergence(Exception):
-    pass
-
-
-def _diverged(s, U_ref):
+def _diverged(s, U_ref) -> int:
+    """0 if the state is plausible; 1 non-finite, 2 speed > 3 U_ref, 3 |v| > 1.5 U_ref (as fastsim)."""
     x, y, psi, u, v, r = s
     if not all(math.isfinite(a) for a in s):
-        return "non-finite state"
-    U = math.hypot(u, v)
-    if U > 3.0 * U_ref:
-        return f"speed {U:.3g} m/s exceeds 3x the approach speed"
+        return 1
+    if math.hypot(u, v) > 3.0 * U_ref:
+        return 2
     if abs(v) > 1.5 * U_ref:
-        return f"sway velocity {v:.3g} m/s exceeds 1.5x the approach speed"
-    return ""
+        return 3
+    return 0
+
+
+def _divergence_reason(code: int, t_stop: float, dt: float, last, U_ref: float) -> str:
+    """Message for a stopped run: the limit crossed and the last plausible state (the blown-up value
+    itself, often 1e50 after one step of an unstable set, tells the user nothing)."""
+    why = {1: "the state became non-finite",
+           2: f"the speed exceeded 3x the approach speed ({3 * U_ref:.3g} m/s)",
+           3: f"the sway velocity exceeded 1.5x the approach speed ({1.5 * U_ref:.3g} m/s)"}[code]
+    x, y, psi, u, v, r = last
+    return (f"diverged at t = {t_stop:.1f} s: {why} within one step; last state at t = {t_stop - dt:.1f} s: "
+            f"u {u:.3g} m/s, v {v:.3g} m/s, r {math.degrees(r):.3g} deg/s")
 
 
 @dataclass(frozen=True)
@@ -191,9 +198,10 @@ def _loop_python(model, sp: _LoopSpec):
                 new = _step(model, sp.method, t0_s + t + tau, mid, dt - tau, dfun2, n_now) if dt - tau > 0 else mid
                 new_delta = dfun2(dt - tau)
                 revs.append(t + tau)
-        why = _diverged(new, sp.U_ref)
-        if why:
-            reason, t_stop = f"diverged at t = {t + dt:.1f} s: {why}", t + dt
+        code = _diverged(new, sp.U_ref)
+        if code:
+            t_stop = t0_s + t + dt
+            reason = _divergence_reason(code, t_stop, dt, state, sp.U_ref)
             break
         state, delta = new, new_delta
         rows.append(state)
@@ -247,9 +255,8 @@ def _loop_fast(arrays, sp: _LoopSpec):
     reason, t_stop = "", None
     if code:
         t_stop = (rows - 1) * sp.dt + sp.dt
-        why = {1: "non-finite state", 2: f"speed {value:.3g} m/s exceeds 3x the approach speed",
-               3: f"sway velocity {value:.3g} m/s exceeds 1.5x the approach speed"}[code]
-        reason = f"diverged at t = {t_stop:.1f} s: {why}"
+        t_stop = sp.t0_s + t_stop
+        reason = _divergence_reason(int(code), t_stop, sp.dt, tuple(states[rows - 1]), sp.U_ref)
     return states[:rows], deltas[:rows], nvals[:rows], [float(x) for x in rev[:n_rev]], reason, t_stop
 
 
@@ -268,6 +275,9 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     components.  A diverging model stops with the time and reason (no NaN rows are returned).
     """
     if model is None:
+        if ship.hull is None:
+            raise InputError(f"ship '{ship.name}' has no [hull] section: the MMG reference model cannot "
+                             f"simulate it (simulate a fitted coefficient set with `shipid predict`)")
         model = MMGModel(ship)
     if method not in ("rk4", "euler"):
         raise InputError(f"method must be 'rk4' or 'euler', got {method!r}")
@@ -281,10 +291,12 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
         raise InputError(f"dt must be > 0 s, got {dt}")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration must be > 0 s, got {duration}")
-    if rps is None:
+    if rps is None and not isinstance(manoeuvre, Schedule):   # a schedule brings its own rps
         rps = trim_rps(ship, U0) if ship.hull is not None else None
         if rps is None:
             raise InputError(f"ship '{ship.name}' has no reference hull model to trim rps: give rps")
+    if rps is None:
+        rps = 0.0
     if not (math.isfinite(rps) and rps >= 0):
         raise InputError(f"rps must be >= 0 (forward thrust only: the K_T polynomial is not a "
                          f"four-quadrant model), got {rps}")

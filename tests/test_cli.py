@@ -86,3 +86,33 @@ def test_refuses_to_overwrite(cli, tmp_path):
     r = cli("simulate", "--manoeuvre", "turning", "--out", out)
     assert r.returncode == 2 and "--force" in r.stderr
     assert out.read_text() == "keep me"
+
+
+def test_ship_follows_the_track_and_the_coefficient_file(cli, tmp_path):
+    """A model-scale track is measured against the model's length by default; a full-scale ship on
+    it is an error (lengths would be 45.7x off), and a set fitted for one ship is not predicted
+    with another."""
+    tr = tmp_path / "l7.csv"
+    assert cli("simulate", "--ship", "kvlcc2_l7", "--manoeuvre", "turning", "--out", tr).returncode == 0
+    m = json.loads(cli("metrics", tr, "--json").stdout)
+    assert m["L_m"] == pytest.approx(7.0, rel=1e-4) and 2.95 < m["advance_L"] < 3.2
+    r = cli("metrics", tr, "--ship", "kvlcc2", "--json")
+    assert r.returncode == 2 and "scale" in r.stderr
+    assert cli("fit", tr, "--set", "linear", "--out", tmp_path / "c.json").returncode == 0
+    r = cli("predict", tmp_path / "c.json", "--ship", "kvlcc2", "--manoeuvre", "turning", "--out", tmp_path / "p.csv")
+    assert r.returncode == 2 and "kvlcc2_l7" in r.stderr
+    r = cli("predict", tmp_path / "c.json", "--manoeuvre", "turning", "--out", tmp_path / "p.csv")
+    assert r.returncode == 0, r.stderr
+
+
+def test_simulated_track_fits_with_default_h(cli, tmp_path):
+    """`shipid simulate` writes 2 s samples; `shipid fit` then differentiates at 2 s by default."""
+    tr = tmp_path / "z.csv"
+    assert cli("simulate", "--manoeuvre", "zigzag", "--rudder", "20", "--out", tr).returncode == 0
+    r = cli("fit", tr, "--set", "linear", "--out", tmp_path / "c.json")
+    assert r.returncode == 0, r.stderr
+    assert "h = 2 s" in r.stdout
+    r = cli("fit", tr, "--set", "linear", "--h", "4", "--out", tmp_path / "d.json")
+    assert r.returncode == 0, r.stderr
+    r = cli("fit", tr, "--set", "linear", "--h", "3", "--out", tmp_path / "e.json")
+    assert r.returncode == 2 and "multiple" in r.stderr

@@ -197,11 +197,11 @@ def test_two_sessions_keep_separate_state(dash):
 
 def test_debounce_coalesces_a_burst(session):
     n0 = session.compute_count
-    for v in (2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 1.5):      # a dragged number field
+    for v in (2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 3.0):      # a dragged number field
         session.controls.h.value = v
     assert session.wait_idle(10)
     assert session.compute_count - n0 <= 2
-    assert dict(session.result.fit.provenance)["h_s"] == 1.5
+    assert dict(session.result.fit.provenance)["h_s"] == 3.0
 
 
 def test_busy_indicator_and_errors_never_escape(dash):

@@ -301,3 +301,21 @@ def test_per_equation_threshold(ship, tracks, tmp_path):
     assert load_fit(save_fit(y, tmp_path / "y.json")) == y
     with pytest.raises(InputError, match="per equation"):
         FitSettings(rcond_eq=(("Y", 2.0),)).validated()
+
+
+def test_negative_rps_zero_weights_and_fixed_spelling(ship, tracks):
+    df = tracks["zigzag_20_20_starboard"].data.copy()
+    df.loc[30, C.N_PROP] = -1.0
+    with pytest.raises(InputError, match="n_rps is negative"):
+        fit([Track(df, TrackMeta(name="astern"))], ship, preset("linear"), FitSettings(h=1.0))
+    # a zero-weight track does not count: same fit, same rows, same residual as without it
+    z = tracks["zigzag_20_20_starboard"]
+    alone = fit([z], ship, preset("lar35"), FitSettings(h=1.0))
+    w0 = fit([z, tracks["turning_35_starboard"]], ship, preset("lar35"), FitSettings(h=1.0), weights=[1.0, 0.0])
+    for a, b in zip(alone.equations, w0.equations):
+        assert a.n_rows == b.n_rows and a.residual_rms == pytest.approx(b.residual_rms, rel=1e-9)
+        np.testing.assert_allclose(a.values, b.values, rtol=1e-9)
+    # fixing "Xvur" in a set that spells the product "Xrvu" fixes that coefficient, once
+    r = fit([z], ship, preset("lar35"), FitSettings(h=1.0), fixed={"Xvur": 1.0e7})
+    assert r.coefficient_dict["Xrvu"] == 1.0e7 and "Xvur" not in r.coefficient_dict
+    assert "Xrvu" not in r.equation("X").names
