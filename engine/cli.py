@@ -91,10 +91,15 @@ def cmd_simulate(args):
     ship = load_ship(args.ship)
     res = simulate(ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
                    dt=args.dt, method=args.method, name=Path(args.out).stem)
+    return _finish_run(res, args, "model")
+
+
+def _finish_run(res, args, what: str) -> int:
+    """Write the simulated track; exit status 3 (with the reason) if the run diverged."""
     _write_sim(res, args.out, args.force)
     print(f"wrote {args.out}: {len(res.track)} rows, {res.track.data['t_s'].iloc[-1]:.1f} s")
     if res.diverged:
-        sys.stderr.write(f"shipid: warning: {res.reason}\n")
+        sys.stderr.write(f"shipid: {what} {res.reason} (partial track written, marked 'diverged')\n")
         return EXIT_DIVERGED
     return 0
 
@@ -286,12 +291,7 @@ def cmd_predict(args):
             raise InputError("give --manoeuvre turning|zigzag|acceleration or --replay TRACK.csv")
         res = predict(result, ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
                       dt=args.dt, method=args.method, name=Path(args.out).stem)
-    _write_sim(res, args.out, args.force)
-    print(f"wrote {args.out}: {len(res.track)} rows, {res.track.data['t_s'].iloc[-1]:.1f} s")
-    if res.diverged:
-        sys.stderr.write(f"shipid: fitted model {res.reason} (partial track written, marked 'diverged')\n")
-        return EXIT_DIVERGED
-    return 0
+    return _finish_run(res, args, "fitted model")
 
 
 def cmd_dashboard(args):
