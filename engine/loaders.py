@@ -70,7 +70,7 @@ import pandas as pd
 
 from . import columns as C
 from .errors import InputError
-from .track import Track, TrackMeta, read_track
+from .track import Track, TrackMeta, read_file_bytes, read_track
 
 __all__ = [
     "SIMMAN_SCALE", "FORMATS", "load_hsva", "load_marin", "ColumnSpec", "ColumnMapping",
@@ -120,14 +120,7 @@ def _is_utf8(raw: bytes) -> bool:
 def _read_text(path, encoding: str) -> list[str]:
     """Lines of a text file decoded strictly in ``encoding`` (rules in the module docstring)."""
     path = Path(path)
-    if not path.exists():
-        _fail(path, "file not found")
-    if path.is_dir():
-        _fail(path, "is a directory, not a track file")
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
+    raw = read_file_bytes(path)
     enc = encoding.lower().replace("_", "-")
     try:
         codecs_name = "utf-8-sig" if enc in ("utf-8", "utf8", "utf-8-sig") else encoding

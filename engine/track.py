@@ -336,20 +336,26 @@ def _parse_column(path, cells, lines, col, col_index):
     raise AssertionError("unreachable")
 
 
-def read_track(path, *, name=None) -> Track:
-    """Read and validate a track CSV (and its optional ``<stem>.meta.json`` sidecar).
-
-    Returns a Track with SI engine columns (angles in radians, rudder positive to starboard)."""
+def read_file_bytes(path) -> bytes:
+    """The bytes of a track file; InputError naming the file if it is missing, a directory or unreadable."""
     path = Path(path)
     if not path.exists():
         _fail(path, "file not found")
     if path.is_dir():
         _fail(path, "is a directory, not a track file")
     try:
-        with open(path, "r", encoding="utf-8-sig", newline="") as f:
-            text = f.read()
+        return path.read_bytes()
     except OSError as e:
         _fail(path, f"cannot read file: {e.strerror or e}")
+
+
+def read_track(path, *, name=None) -> Track:
+    """Read and validate a track CSV (and its optional ``<stem>.meta.json`` sidecar).
+
+    Returns a Track with SI engine columns (angles in radians, rudder positive to starboard)."""
+    path = Path(path)
+    try:
+        text = read_file_bytes(path).decode("utf-8-sig")
     except UnicodeDecodeError:
         _fail(path, "not a UTF-8 text (CSV) file")
     if not text.strip():
