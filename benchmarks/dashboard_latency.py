@@ -100,13 +100,13 @@ def main():
     args = ap.parse_args()
 
     import viser
-    from dashboard.app import Dashboard, load_inputs
+    from shipid.dashboard.app import Dashboard, load_inputs
     ship, tracks = load_inputs(None, "kvlcc2")
     port = free_port()
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
     dash = Dashboard(server, tracks, ship)
     # warm the compiled simulator and the shared MMG references (a once-per-process cost)
-    from dashboard.pipeline import Pipeline, default_settings
+    from shipid.dashboard.pipeline import Pipeline, default_settings
     Pipeline(ship, dash.references).run(default_settings(tracks, ship), {t.name: t for t in tracks})
 
     pw = browser = page = None

@@ -30,11 +30,12 @@ import sys
 import time
 from pathlib import Path
 
-from engine import identify, terms
-from engine.model import FittedModel, predict
-from engine.ship import load_ship
-from engine.simulate import TurningCircle, ZigZag, default_dt
-from engine.track import tracks_in_dir
+from shipid.engine import regression as identify
+from shipid.engine.regression import terms
+from shipid.engine.sim import FittedModel, predict
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import TurningCircle, ZigZag, default_dt
+from shipid.engine.io import tracks_in_dir
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_tracks"
 TRACKS = ("acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard", "turning_35_starboard")

@@ -44,20 +44,21 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from engine import columns as C  # noqa: E402
-from engine.errors import InputError  # noqa: E402
+from shipid.engine import columns as C  # noqa: E402
+from shipid.engine.errors import InputError  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
-from engine.identify import KN, KX, KY, FitSettings, fit, nondim_scales, regression_data  # noqa: E402
-from engine.loaders import SIMMAN_SCALE, froude_scale_track, load_hsva, load_marin  # noqa: E402
-from engine.metrics import rudder_execute_time, track_metrics  # noqa: E402
-from engine.model import predict  # noqa: E402
-from engine.noise import NoiseModel  # noqa: E402
-from engine.ship import load_ship  # noqa: E402
-from engine.priors import added_mass_priors, mmg_primed_priors  # noqa: E402
-from engine.simulate import Acceleration, TurningCircle, ZigZag, simulate  # noqa: E402
-from engine.smoothing import smoothed_regression_data  # noqa: E402
-from engine.terms import TermSet, nondimensional_factor, parse_term, preset  # noqa: E402
+from shipid.engine.regression import KN, KX, KY, FitSettings, fit, nondim_scales, regression_data  # noqa: E402
+from shipid.engine.io import SIMMAN_SCALE, load_hsva, load_marin  # noqa: E402
+from shipid.engine.track import froude_scale_track
+from shipid.engine.metrics import rudder_execute_time, track_metrics  # noqa: E402
+from shipid.engine.sim import predict  # noqa: E402
+from shipid.engine.noise import NoiseModel  # noqa: E402
+from shipid.engine.ship import load_ship  # noqa: E402
+from shipid.engine.ship.priors import added_mass_priors, mmg_primed_priors  # noqa: E402
+from shipid.engine.sim import Acceleration, TurningCircle, ZigZag, simulate  # noqa: E402
+from shipid.engine.kinematics.smoothing import smoothed_regression_data  # noqa: E402
+from shipid.engine.regression.terms import TermSet, nondimensional_factor, parse_term, preset  # noqa: E402
 
 DATA = ROOT / ".." / "shared" / "data" / "kvlcc2_simman2008"
 TERMS = preset("lar35")

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.analytic import THESIS_CASES
-from engine.kinematics import order_estimate, richardson_first, richardson_second
+from shipid.engine.analytic import THESIS_CASES
+from shipid.engine.kinematics import order_estimate, richardson_first, richardson_second
 
 STEPS = [125.0 / 2 ** k for k in range(9)]          # 125 ... 0.4883 s
 

@@ -42,10 +42,10 @@ import time
 import numpy as np
 import pandas as pd
 
-from engine import columns as C
-from engine.metrics import track_metrics
-from engine.ship import load_ship
-from engine.simulate import TurningCircle, ZigZag, default_dt, simulate
+from shipid.engine import columns as C
+from shipid.engine.metrics import track_metrics
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import TurningCircle, ZigZag, default_dt, simulate
 
 SHIP = "kvlcc2_l7"
 MANOEUVRES = [("turning 35 -> 360 deg", TurningCircle(35, stop_heading_deg=360)),

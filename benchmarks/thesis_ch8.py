@@ -15,13 +15,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from engine.identify import FitSettings, fit  # noqa: E402
-from engine.metrics import track_metrics  # noqa: E402
-from engine.model import predict  # noqa: E402
-from engine.ship import load_ship  # noqa: E402
-from engine.simulate import TurningCircle, ZigZag, simulate  # noqa: E402
-from engine.terms import TermSet, preset  # noqa: E402
-from engine.track import tracks_in_dir  # noqa: E402
+from shipid.engine.regression import FitSettings, fit  # noqa: E402
+from shipid.engine.metrics import track_metrics  # noqa: E402
+from shipid.engine.sim import predict  # noqa: E402
+from shipid.engine.ship import load_ship  # noqa: E402
+from shipid.engine.sim import TurningCircle, ZigZag, simulate  # noqa: E402
+from shipid.engine.regression.terms import TermSet, preset  # noqa: E402
+from shipid.engine.io import tracks_in_dir  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MANS = {"10/10 stbd": ZigZag(10), "20/20 stbd": ZigZag(20), "turn 35 stbd": TurningCircle(35),

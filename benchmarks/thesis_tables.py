@@ -17,8 +17,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import test_verification_thesis as tv  # noqa: E402  (the scenarios and the thesis' numbers)
 
-from engine.analytic import THESIS_CASES  # noqa: E402
-from engine.identify import solve_equation  # noqa: E402
+from shipid.engine.analytic import THESIS_CASES  # noqa: E402
+from shipid.engine.regression import solve_equation  # noqa: E402
 
 
 def head(title: str) -> None:

@@ -15,14 +15,14 @@ import time
 import traceback
 from pathlib import Path
 
-from engine.errors import InputError
-from engine.ship import load_ship
-from engine.track import tracks_in_dir
+from shipid.engine.errors import InputError
+from shipid.engine.samples import sample_tracks_dir
+from shipid.engine.ship import load_ship
+from shipid.engine.io import tracks_in_dir
 
 from .pipeline import ReferenceCache
 from .session import Session
 
-DEFAULT_TRACKS = Path(__file__).resolve().parents[1] / "sample_tracks"
 
 
 def limit_blas_threads():
@@ -118,11 +118,9 @@ def _urls(host: str, port: int) -> list[str]:
 
 
 def load_inputs(tracks_dir, ship_name):
+    """The ship and the tracks to serve: `tracks_dir`, or the sample tracks installed with shipid."""
     ship = load_ship(ship_name or "kvlcc2")
-    if tracks_dir is None and not DEFAULT_TRACKS.is_dir():
-        from engine.samples import sample_tracks
-        return ship, sample_tracks(ship_name or "kvlcc2")
-    return ship, tracks_in_dir(tracks_dir or DEFAULT_TRACKS)
+    return ship, tracks_in_dir(tracks_dir if tracks_dir is not None else sample_tracks_dir())
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str = "kvlcc2"):
@@ -159,5 +157,5 @@ def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: 
         server.stop()
 
 
-if __name__ == "__main__":                                         # python -m dashboard.app [port]
+if __name__ == "__main__":                                  # python -m shipid.dashboard.app [port]
     main(port=int(sys.argv[1]) if len(sys.argv) > 1 else 8080)

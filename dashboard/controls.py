@@ -10,10 +10,10 @@ import math
 import threading
 import traceback
 
-from engine.errors import InputError
+from shipid.engine.errors import InputError
 
-from engine.identify import KNOWN_MODES, reference_primed
-from engine.terms import display_name, parse_term, preset, preset_names, si_unit
+from shipid.engine.regression import KNOWN_MODES, reference_primed
+from shipid.engine.regression.terms import display_name, parse_term, preset, preset_names, si_unit
 
 from .figures import pretty_unit
 from .pipeline import EQS

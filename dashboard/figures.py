@@ -11,9 +11,9 @@ import math
 import numpy as np
 import plotly.graph_objects as go
 
-from engine import columns as C
-from engine.identify import reference_primed
-from engine.terms import display_name, parse_term, si_unit
+from shipid.engine import columns as C
+from shipid.engine.regression import reference_primed
+from shipid.engine.regression.terms import display_name, parse_term, si_unit
 
 EQ_COLORS = {"X": "#1f77b4", "Y": "#2ca02c", "N": "#d62728"}
 REF_COLOR = "#1d3557"        # reference: dark blue

@@ -16,17 +16,17 @@ from dataclasses import dataclass, replace
 
 import pandas as pd
 
-from engine import columns as C
-from engine.decompose import decompose
-from engine.errors import InputError
-from engine.identify import FitSettings, default_h, fit, regression_data
-from engine.kinematics import track_kinematics
-from engine.metrics import track_metrics
-from engine.model import FittedModel, replay_schedule
-from engine.ship import Ship
-from engine.simulate import Acceleration, TurningCircle, ZigZag, simulate
-from engine.terms import TermSet, preset
-from engine.track import Track
+from shipid.engine import columns as C
+from shipid.engine.regression.decompose import decompose
+from shipid.engine.errors import InputError
+from shipid.engine.regression import FitSettings, default_h, fit, regression_data
+from shipid.engine.kinematics import track_kinematics
+from shipid.engine.metrics import track_metrics
+from shipid.engine.sim import FittedModel, replay_schedule
+from shipid.engine.ship import Ship
+from shipid.engine.sim import Acceleration, TurningCircle, ZigZag, simulate
+from shipid.engine.regression.terms import TermSet, preset
+from shipid.engine.track import Track
 
 EQS = ("X", "Y", "N")
 PREVIEW_DT = 1.0  # s at full scale (Froude-scaled below); converged to < 0.01 % for KVLCC2

@@ -54,7 +54,7 @@ def settings_rows(session) -> list[tuple[str, str]]:
     r = session.result
     s = r.settings
     on = set(s.terms)
-    from engine.terms import preset
+    from shipid.engine.regression.terms import preset
     off = [n for n in preset(s.preset).names if n not in on]
     if s.solver == "lstsq":
         trunc = "none (numpy lstsq)"

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from engine import columns as C
+from shipid.engine import columns as C
 
 REF_RGB = (29, 53, 87)
 PRED_RGB = (232, 89, 12)

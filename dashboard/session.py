@@ -22,11 +22,11 @@ from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 
-from engine.coeffile import to_csv, to_json
-from engine.errors import InputError
-from engine.kinematics import track_kinematics
-from engine.loaders import load_track
-from engine.track import Track
+from shipid.engine.io.coeffile import to_csv, to_json
+from shipid.engine.errors import InputError
+from shipid.engine.kinematics import track_kinematics
+from shipid.engine.io import load_track
+from shipid.engine.track import Track
 
 from .controls import Controls
 from .pipeline import Pipeline, Results, default_settings, manoeuvre_options

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from engine import columns as C
+from shipid.engine import columns as C
 
 from .scene import PRED_FILL, PRED_RGB, REF_FILL, REF_RGB, contour_polygons, nice_step
 

@@ -17,7 +17,6 @@ from .errors import InputError
 
 EXIT_INPUT = 2
 EXIT_DIVERGED = 3
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,7 +47,7 @@ def _add_manoeuvre_args(p, required=True, ship_default="kvlcc2"):
 
 
 def _manoeuvre(args):
-    from .simulate import Acceleration, TurningCircle, ZigZag
+    from .sim import Acceleration, TurningCircle, ZigZag
 
     if args.manoeuvre == "turning":
         return TurningCircle(rudder_deg=35.0 if args.rudder is None else args.rudder, side=args.side)
@@ -66,7 +65,7 @@ def _check_rudder_arg(args):
 
 
 def _load_tracks(paths, fmt, mapping=None):
-    from .loaders import load_track
+    from .io import load_track
 
     return [load_track(p, format=fmt, mapping=mapping) for p in paths]
 
@@ -77,7 +76,7 @@ def _check_out(path, force):
 
 
 def _write_sim(result, out, force):
-    from .track import write_track
+    from .io import write_track
 
     _check_out(out, force)
     write_track(result.track, out, overwrite=force)
@@ -85,7 +84,7 @@ def _write_sim(result, out, force):
 
 def cmd_simulate(args):
     from .ship import load_ship
-    from .simulate import simulate
+    from .sim import simulate
 
     _check_rudder_arg(args)
     ship = load_ship(args.ship)
@@ -138,7 +137,7 @@ def cmd_samples(args):
 
 
 def _termset(args):
-    from .terms import TermSet, preset, preset_names
+    from .regression.terms import TermSet, preset, preset_names
 
     spec = args.set
     if spec in preset_names() or spec.lower() in preset_names():
@@ -182,7 +181,7 @@ def _float(text, what):
 
 
 def _settings(args):
-    from .identify import FitSettings, parse_rank
+    from .regression import FitSettings, parse_rank
 
     if args.rank and args.rcond is not None:
         raise InputError("give either --rcond or --rank, not both")
@@ -204,7 +203,7 @@ def format_summary(result) -> str:
              f"({dict(result.provenance).get('rows')} rows, h = {dict(result.provenance).get('h_s'):g} s, "
              f"x_G terms {'on' if result.xg else 'off'})"]
     nd = dict(result.nondimensional)
-    from .terms import si_unit
+    from .regression.terms import si_unit
 
     for e in result.equations:
         r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
@@ -222,8 +221,8 @@ def format_summary(result) -> str:
 
 
 def cmd_fit(args):
-    from .coeffile import load_fit, save_fit, to_csv
-    from .identify import fit
+    from .io.coeffile import load_fit, save_fit, to_csv
+    from .regression import fit
     from .ship import load_ship
 
     ts = _termset(args)
@@ -260,8 +259,8 @@ def cmd_fit(args):
 
 
 def cmd_predict(args):
-    from .coeffile import load_fit
-    from .model import predict
+    from .io.coeffile import load_fit
+    from .sim import predict
     from .ship import load_ship
     from .track import Track
 
@@ -276,7 +275,7 @@ def cmd_predict(args):
         sys.stderr.write(f"shipid: warning: the coefficient set has {len(unresolved)} unresolved direction(s) "
                          f"(e.g. {unresolved[0]}); its predictions are not determined by the fitted data\n")
     if args.replay:
-        from .model import replay_schedule
+        from .sim import replay_schedule
 
         if args.manoeuvre:
             raise InputError("give either --manoeuvre or --replay, not both")
@@ -295,7 +294,7 @@ def cmd_predict(args):
 
 
 def cmd_dashboard(args):
-    from dashboard.app import main as run_dashboard  # lazy: viser/plotly only for this command
+    from shipid.dashboard.app import main as run_dashboard  # lazy: viser/plotly only for this command
 
     run_dashboard(args.host, args.port, args.tracks, args.ship)
     return 0
@@ -321,7 +320,8 @@ def build_parser():
     m.set_defaults(func=cmd_metrics)
 
     sm = sub.add_parser("samples", help="regenerate the sample tracks")
-    sm.add_argument("--out", default=str(PROJECT_ROOT / "sample_tracks"), metavar="DIR")
+    sm.add_argument("--out", default="sample_tracks", metavar="DIR",
+                    help="folder to write the tracks to (default ./sample_tracks)")
     sm.add_argument("--ship", default="kvlcc2")
     sm.add_argument("--force", action="store_true", help="overwrite existing files")
     sm.set_defaults(func=cmd_samples)
@@ -364,7 +364,8 @@ def build_parser():
     d = sub.add_parser("dashboard", help="start the browser dashboard")
     d.add_argument("--host", default="127.0.0.1", help="0.0.0.0 serves the network")
     d.add_argument("--port", type=int, default=8080)
-    d.add_argument("--tracks", default=str(PROJECT_ROOT / "sample_tracks"), metavar="DIR")
+    d.add_argument("--tracks", default=None, metavar="DIR",
+                   help="folder of tracks (default: the sample tracks installed with shipid)")
     d.add_argument("--ship", default="kvlcc2")
     d.set_defaults(func=cmd_dashboard)
     return p

@@ -2,11 +2,13 @@
 `shipid samples` (deterministic: fixed-step RK4, no randomness)."""
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
+from .io import write_manifest, write_track
 from .ship import load_ship
-from .simulate import Acceleration, TurningCircle, ZigZag, simulate
-from .track import Track, write_manifest, write_track
+from .sim import Acceleration, TurningCircle, ZigZag, simulate
+from .track import Track
 
 SAMPLES = (
     ("acceleration", Acceleration(), "straight acceleration from 7.97/2 m/s, rps step to the 15.5 kn trim"),
@@ -20,6 +22,11 @@ SAMPLES = (
 
 SAMPLE_DT = 0.5     # s, integration step
 SAMPLE_EVERY = 2    # write every 2nd step: 1 s sampling in the files
+
+
+def sample_tracks_dir() -> Path:
+    """The folder of the sample tracks installed with shipid (package data ``shipid.sample_tracks``)."""
+    return Path(str(resources.files("shipid.sample_tracks")))
 
 
 def sample_tracks(ship_name: str = "kvlcc2") -> list[Track]:

@@ -1,9 +1,16 @@
-"""The track: a time series of a ship's manoeuvre (SI DataFrame, engine/columns.py) plus metadata."""
+"""The track: a time series of a ship's manoeuvre (SI DataFrame, engine/columns.py) plus metadata.
+
+Files are read and written by `engine.io`; this module only holds the data type and the Froude
+conversion of a track between scales."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import pandas as pd
+
+from . import columns as C
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -33,515 +40,43 @@ class Track:
         return len(self.data)
 
 
-# ------------------------------------------------------------------------------------------------
-# File format: CSV with unit-suffixed columns + JSON sidecar "<stem>.meta.json"; directories with
-# an optional manifest.json.  Every problem with a file raises InputError naming the file and,
-# where it applies, the line (1-based, header = line 1), data row (1-based) and column.
-# ------------------------------------------------------------------------------------------------
-
-import csv
-import io
-import json
-import math
-from pathlib import Path
-
-import numpy as np
-
-from . import columns as C
-from .errors import InputError
-
-TRACK_SCHEMA = "shipid.track/1"
-MANIFEST_SCHEMA = "shipid.manifest/1"
-MANIFEST_NAME = "manifest.json"
-SIDECAR_SUFFIX = ".meta.json"
-
-#: unit suffixes accepted in file column names
-UNITS = ("s", "m", "deg", "rad", "degps", "radps", "mps", "mps2", "degps2", "radps2", "rps", "N", "Nm")
-# degree-based file unit -> radian-based engine unit (factor: columns.FROM_FILE / 1/_DEG)
-_DEG_TO_RAD_UNIT = {"deg": "rad", "degps": "radps", "degps2": "radps2"}
-_RAD_TO_DEG_UNIT = {v: k for k, v in _DEG_TO_RAD_UNIT.items()}
-_TO_DEG = C._DEG                      # SI -> file factor (same as columns.TO_FILE)
-_FROM_DEG = 1.0 / C._DEG              # file -> SI factor (same as columns.FROM_FILE)
-
-# quantities with a fixed meaning: the units they may be given in
-_QUANTITY_UNITS = {
-    "t": ("s",), "x": ("m",), "y": ("m",), "psi": ("deg", "rad"), "delta": ("deg", "rad"),
-    "n": ("rps",), "u": ("mps",), "v": ("mps",), "r": ("degps", "radps"),
-    "udot": ("mps2",), "vdot": ("mps2",), "rdot": ("degps2", "radps2"), "thrust": ("N",),
-}
-_REQUIRED_HELP = {C.T: "t_s", C.X: "x_m", C.Y: "y_m", C.PSI: "psi_deg or psi_rad",
-                  C.DELTA: "delta_deg or delta_rad", C.N_PROP: "n_rps"}
-_META_FIELDS = ("name", "ship", "scale", "manoeuvre", "rudder_sign", "source", "extra")
-RUDDER_SIGNS = ("starboard", "port")
+_LENGTH = (C.X, C.Y)
+_SPEED = (C.U, C.V)
+_RATE = (C.R, "rollrate_radps", C.N_PROP)
+_ACCEL = (C.UDOT, C.VDOT)
+_RATE2 = (C.RDOT,)
 
 
-def sidecar_path(path) -> Path:
-    """The metadata sidecar of a track CSV: ``dir/turn35.csv`` -> ``dir/turn35.meta.json``."""
-    path = Path(path)
-    return path.with_name(path.stem + SIDECAR_SUFFIX) if path.suffix else path.with_name(path.name + SIDECAR_SUFFIX)
+def froude_scale_track(track: Track, scale: float, ship: str | None = None) -> Track:
+    """The track at another model scale by Froude similarity (1 = full scale).
 
-
-def _where(path, line=None, row=None, col=None) -> str:
-    s = str(path)
-    if line is not None:
-        s += f": line {line}"
-        if row is not None:
-            s += f" (data row {row})"
-    if col is not None:
-        s += f", column '{col}'" if line is not None else f": column '{col}'"
-    return s
-
-
-def _fail(path, msg, line=None, row=None, col=None):
-    raise InputError(f"{_where(path, line, row, col)}: {msg}")
-
-
-def _allowed_units(quantity: str):
-    if quantity in _QUANTITY_UNITS:
-        return _QUANTITY_UNITS[quantity]
-    if quantity in ("X", "Y") or quantity.startswith(("X_", "Y_")):
-        return ("N",)                 # forces
-    if quantity == "N" or quantity.startswith("N_"):
-        return ("Nm",)                # yaw moments
-    return None
-
-
-def _file_column_to_engine(name: str):
-    """File column name -> (engine column name, factor or None); ValueError(message) if not accepted."""
-    if "_" not in name or name.startswith("_") or name.endswith("_"):
-        hint = ""
-        if name in _QUANTITY_UNITS:
-            hint = " (write it as " + " or ".join(f"{name}_{u}" for u in _QUANTITY_UNITS[name]) + ")"
-        raise ValueError(f"column name has no unit suffix{hint}; every column must end in one of "
-                         f"_{', _'.join(UNITS)}")
-    quantity, unit = name.rsplit("_", 1)
-    allowed = _allowed_units(quantity)
-    if allowed is not None and unit not in allowed:
-        raise ValueError(f"unit '{unit}' is not accepted for {quantity}; accepted: "
-                         + ", ".join(f"{quantity}_{u}" for u in allowed))
-    if unit not in UNITS:
-        raise ValueError(f"unknown unit suffix '_{unit}'; accepted units: {', '.join(UNITS)}")
-    if unit in _DEG_TO_RAD_UNIT:
-        return f"{quantity}_{_DEG_TO_RAD_UNIT[unit]}", _FROM_DEG
-    return name, None
-
-
-def _engine_column_to_file(name: str):
-    """Engine (SI) column name -> (file column name, factor or None)."""
-    if name in C.TO_FILE:
-        return C.TO_FILE[name][0], _TO_DEG
-    if "_" in name:
-        quantity, unit = name.rsplit("_", 1)
-        if unit in _RAD_TO_DEG_UNIT and quantity:
-            return f"{quantity}_{_RAD_TO_DEG_UNIT[unit]}", _TO_DEG
-    return name, None
-
-
-# --- exact degree <-> radian round trip ----------------------------------------------------------
-# Reading computes rad = fl(deg * _FROM_DEG).  Writing picks, for each rad, the degree value nearest
-# to rad * _TO_DEG that reads back to exactly rad (about 91 % of doubles have one); for the others
-# it writes the canonical preimage of the neighbouring double (1 ulp away).  Hence every file the
-# writer produces is a fixed point: write(read(file)) == file byte for byte, and
-# read(write(track)) equals the track exactly or within 1 ulp in angle columns.
-
-def _preimage(rad):
-    d0 = rad * _TO_DEG
-    out = d0.copy()
-    found = d0 * _FROM_DEG == rad
-    dn = up = d0
-    for _ in range(3):
-        dn = np.nextafter(dn, -np.inf)
-        up = np.nextafter(up, np.inf)
-        for cand in (dn, up):
-            m = ~found & (cand * _FROM_DEG == rad)
-            out[m] = cand[m]
-            found |= m
-    return out, found
-
-
-def _rad_to_file_deg(rad: np.ndarray) -> np.ndarray:
-    out, found = _preimage(rad)
-    if not found.all():
-        idx = ~found
-        r = rad[idx]
-        best, ok = out[idx], np.zeros(r.shape, bool)
-        for direction in (-np.inf, np.inf):
-            o2, f2 = _preimage(np.nextafter(r, direction))
-            m = ~ok & f2
-            best[m] = o2[m]
-            ok |= m
-        out[idx] = best
-    return out
-
-
-# --- writing ----------------------------------------------------------------------------------
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, (tuple, set, frozenset)):
-        return list(o)
-    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
-
-
-def _meta_to_json(meta: TrackMeta) -> dict:
-    return {"schema": TRACK_SCHEMA, "name": meta.name, "ship": meta.ship, "scale": float(meta.scale),
-            "manoeuvre": meta.manoeuvre, "rudder_sign": meta.rudder_sign, "source": meta.source,
-            "extra": {str(k): v for k, v in meta.extra}}
-
-
-def _ordered_columns(cols):
-    first = [c for c in C.REQUIRED if c in cols]
-    return first + [c for c in cols if c not in first]
-
-
-def write_track(track: Track, path, overwrite: bool = False) -> Path:
-    """Write ``track`` to ``path`` (CSV, unit-suffixed columns, angles in degrees) and its metadata
-    to ``<stem>.meta.json`` next to it.  Refuses to replace existing files unless ``overwrite``.
-    Returns the CSV path."""
-    path = Path(path)
-    side = sidecar_path(path)
-    if path.suffix.lower() != ".csv":
-        _fail(path, "a track file name must end in .csv")
-    if not overwrite:
-        for p in (path, side):
-            if p.exists():
-                _fail(p, "file exists; refusing to overwrite it (pass overwrite=True to replace it)")
-    meta = track.meta
-    if meta.rudder_sign not in RUDDER_SIGNS:
-        _fail(side, f"field 'rudder_sign' is {meta.rudder_sign!r}; must be 'starboard' or 'port'")
-    if not (isinstance(meta.scale, (int, float)) and math.isfinite(meta.scale) and meta.scale > 0):
-        _fail(side, f"field 'scale' is {meta.scale!r}; must be a number > 0")
-    df = track.data
-    names = [str(c) for c in df.columns]
-    if len(set(names)) != len(names):
-        _fail(path, f"track '{meta.name}' has duplicate columns {names}")
-    missing = [c for c in C.REQUIRED if c not in names]
-    if missing:
-        _fail(path, f"track '{meta.name}' lacks the engine (SI) column(s) {', '.join(missing)}")
-    if len(df) < 2:
-        _fail(path, f"track '{meta.name}' has {len(df)} rows; a track needs at least 2")
-    file_cols, arrays = [], []
-    for col in _ordered_columns(names):
-        fname, factor = _engine_column_to_file(col)
-        try:
-            _file_column_to_engine(fname)
-        except ValueError as e:
-            _fail(path, f"cannot write engine column '{col}' of track '{meta.name}': {e}", col=fname)
-        try:
-            values = np.asarray(df[col], dtype=np.float64)
-        except (TypeError, ValueError):
-            _fail(path, f"engine column '{col}' of track '{meta.name}' is not numeric", col=fname)
-        bad = ~np.isfinite(values)
-        if bad.any():
-            i = int(np.argmax(bad))
-            _fail(path, f"track '{meta.name}' has a non-finite value ({values[i]}) in row {i + 1}; "
-                  "files may not contain NaN or inf", col=fname)
-        if col == C.DELTA and meta.rudder_sign == "port":
-            values = -values          # file and sidecar stay in the source's convention
-        if factor is not None:
-            values = _rad_to_file_deg(values)
-        file_cols.append(fname)
-        arrays.append(values)
-    t = arrays[0]
-    step = np.diff(t)
-    if (step <= 0).any():
-        i = int(np.argmax(step <= 0)) + 1
-        _fail(path, f"track '{meta.name}': time is not strictly increasing at row {i + 1} "
-              f"(t_s = {t[i]!r} after {t[i - 1]!r})", col="t_s")
-    try:
-        meta_text = json.dumps(_meta_to_json(meta), indent=2, ensure_ascii=False,
-                               default=_json_default, allow_nan=False) + "\n"
-    except (TypeError, ValueError) as e:
-        _fail(side, f"field 'extra' cannot be written as JSON: {e}")
-    cells = [[repr(v) for v in a.tolist()] for a in arrays]
-    lines = [",".join(file_cols)]
-    lines.extend(",".join(row) for row in zip(*cells))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        f.write("\n".join(lines) + "\n")
-    with open(side, "w", encoding="utf-8", newline="") as f:
-        f.write(meta_text)
-    return path
-
-
-# --- reading ----------------------------------------------------------------------------------
-
-def _freeze(v):
-    if isinstance(v, list):
-        return tuple(_freeze(x) for x in v)
-    if isinstance(v, dict):
-        return tuple((k, _freeze(x)) for k, x in v.items())
-    return v
-
-
-def _load_json(path: Path):
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
-    except UnicodeDecodeError:
-        _fail(path, "not a UTF-8 text file")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as e:
-        _fail(path, f"invalid JSON: {e.msg}", line=e.lineno)
-
-
-def _read_sidecar(side: Path) -> dict:
-    """Validated metadata fields from a sidecar (missing fields are filled in by the caller)."""
-    raw = _load_json(side)
-    if not isinstance(raw, dict):
-        _fail(side, "must contain a JSON object with the track metadata")
-    schema = raw.get("schema", TRACK_SCHEMA)
-    if schema != TRACK_SCHEMA:
-        _fail(side, f"field 'schema' is {schema!r}; this version reads {TRACK_SCHEMA!r}")
-    unknown = [k for k in raw if k not in _META_FIELDS and k != "schema"]
-    if unknown:
-        _fail(side, f"unknown field '{unknown[0]}'; accepted fields: schema, {', '.join(_META_FIELDS)}")
-    out = {}
-    for key in ("name", "ship", "manoeuvre", "source"):
-        if key in raw:
-            if not isinstance(raw[key], str):
-                _fail(side, f"field '{key}' must be a string, got {raw[key]!r}")
-            out[key] = raw[key]
-    if "scale" in raw:
-        s = raw["scale"]
-        if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s <= 0:
-            _fail(side, f"field 'scale' is {s!r}; must be a number > 0 (1 = full scale)")
-        out["scale"] = float(s)
-    if "rudder_sign" in raw:
-        if raw["rudder_sign"] not in RUDDER_SIGNS:
-            _fail(side, f"field 'rudder_sign' is {raw['rudder_sign']!r}; must be 'starboard' "
-                  "(positive rudder turns to starboard) or 'port'")
-        out["rudder_sign"] = raw["rudder_sign"]
-    if "extra" in raw:
-        if not isinstance(raw["extra"], dict):
-            _fail(side, f"field 'extra' must be a JSON object, got {raw['extra']!r}")
-        out["extra"] = tuple((k, _freeze(v)) for k, v in raw["extra"].items())
-    return out
-
-
-def _parse_column(path, cells, lines, col, col_index):
-    try:
-        return np.fromiter(map(float, cells), dtype=np.float64, count=len(cells))
-    except ValueError:
-        pass
-    for i, s in enumerate(cells):
-        try:
-            float(s)
-        except ValueError:
-            what = "empty value" if not s.strip() else f"{s!r} is not a number"
-            _fail(path, f"{what} (column {col_index})", line=lines[i], row=i + 1, col=col)
-    raise AssertionError("unreachable")
-
-
-def read_file_bytes(path) -> bytes:
-    """The bytes of a track file; InputError naming the file if it is missing, a directory or unreadable."""
-    path = Path(path)
-    if not path.exists():
-        _fail(path, "file not found")
-    if path.is_dir():
-        _fail(path, "is a directory, not a track file")
-    try:
-        return path.read_bytes()
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
-
-
-def read_track(path, *, name=None) -> Track:
-    """Read and validate a track CSV (and its optional ``<stem>.meta.json`` sidecar).
-
-    Returns a Track with SI engine columns (angles in radians, rudder positive to starboard)."""
-    path = Path(path)
-    try:
-        text = read_file_bytes(path).decode("utf-8-sig")
-    except UnicodeDecodeError:
-        _fail(path, "not a UTF-8 text (CSV) file")
-    if not text.strip():
-        _fail(path, "file is empty; expected a header line (t_s,x_m,y_m,psi_deg,delta_deg,n_rps,...) "
-              "and at least 2 data rows")
-    physical = list(io.StringIO(text, newline=""))
-    reader = csv.reader(physical, skipinitialspace=True)
-    header = None
-    rows, lines = [], []
-    try:
-        for rec in reader:
-            if not rec or (len(rec) == 1 and not rec[0].strip()):
-                continue                      # blank line
-            if header is None:
-                header = [c.strip() for c in rec]
-                header_line = reader.line_num
-                continue
-            if len(rec) != len(header):
-                last = reader.line_num == len(physical)
-                if len(rec) > len(header):
-                    hint = " - extra values or separators"
-                elif last:
-                    hint = " - the file looks truncated"
-                else:
-                    hint = " - values are missing"
-                _fail(path, f"{len(rec)} fields but the header has {len(header)} columns{hint}",
-                      line=reader.line_num, row=len(rows) + 1)
-            rows.append(rec)
-            lines.append(reader.line_num)
-    except csv.Error as e:
-        _fail(path, f"malformed CSV: {e}", line=reader.line_num)
-
-    # header
-    if len(header) == 1 and any(sep in header[0] for sep in ";\t"):
-        _fail(path, "columns must be separated by commas (found ';' or tab in the header)",
-              line=header_line)
-    engine_cols, factors, seen = [], [], {}
-    for j, col in enumerate(header):
-        if not col:
-            _fail(path, f"column {j + 1} has an empty name", line=header_line)
-        try:
-            ecol, factor = _file_column_to_engine(col)
-        except ValueError as e:
-            _fail(path, f"{e} (column {j + 1})", line=header_line, col=col)
-        if ecol in seen:
-            other = header[seen[ecol]]
-            what = "is given twice" if other == col else f"and '{other}' give the same quantity; keep one"
-            _fail(path, f"column '{col}' {what}", line=header_line, col=col)
-        seen[ecol] = j
-        engine_cols.append(ecol)
-        factors.append(factor)
-    missing = [_REQUIRED_HELP[c] for c in C.REQUIRED if c not in seen]
-    if missing:
-        _fail(path, f"missing required column(s): {'; '.join(missing)} (header has: {', '.join(header)})",
-              line=header_line)
-    if len(rows) < 2:
-        _fail(path, f"has {len(rows)} data row{'s' if len(rows) != 1 else ''}; a track needs at least 2")
-
-    # values
-    data = {}
-    for j, (col, ecol, factor) in enumerate(zip(header, engine_cols, factors)):
-        values = _parse_column(path, [r[j] for r in rows], lines, col, j + 1)
-        bad = ~np.isfinite(values)
-        if bad.any():
-            i = int(np.argmax(bad))
-            what = "NaN (a missing value)" if np.isnan(values[i]) else "infinite"
-            _fail(path, f"value {rows[i][j].strip()!r} is {what}; every value must be a finite number",
-                  line=lines[i], row=i + 1, col=col)
-        data[ecol] = values * factor if factor is not None else values
-    t = data[C.T]
-    step = np.diff(t)
-    if (step <= 0).any():
-        i = int(np.argmax(step <= 0)) + 1
-        if step[i - 1] == 0:
-            msg = f"duplicate time stamp t_s = {rows[i][seen[C.T]].strip()} (same as line {lines[i - 1]})"
-        else:
-            msg = (f"time goes backwards: t_s = {rows[i][seen[C.T]].strip()} after "
-                   f"{rows[i - 1][seen[C.T]].strip()} on line {lines[i - 1]}; time must increase strictly")
-        _fail(path, msg, line=lines[i], row=i + 1, col=header[seen[C.T]])
-
-    # metadata
-    side = sidecar_path(path)
-    fields = _read_sidecar(side) if side.exists() else {}
-    fields.setdefault("source", str(path))
-    if name is not None:
-        fields["name"] = str(name)
-    if not fields.get("name"):
-        fields["name"] = path.stem
-    meta = TrackMeta(**fields)
-    if meta.rudder_sign == "port":
-        data[C.DELTA] = -data[C.DELTA]      # inside the engine positive rudder turns to starboard
-    df = pd.DataFrame({c: data[c] for c in _ordered_columns(list(data))})
+    With k = scale_old / scale_new (> 1 scales up): lengths x k, times and speeds x sqrt(k), rates
+    and rps / sqrt(k), linear accelerations unchanged, angular accelerations / k, forces x k^3 and
+    moments x k^4 (same water density: correct for rho separately).  Angles are unchanged, so
+    overshoot angles compare directly across scales."""
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        raise InputError(f"scale must be > 0, got {scale!r}")
+    k = track.meta.scale / float(scale)
+    sk = math.sqrt(k)
+    df = track.data.copy()
+    for c in df.columns:
+        if c == C.T or c in _SPEED:
+            df[c] = df[c] * sk
+        elif c in _LENGTH:
+            df[c] = df[c] * k
+        elif c in _RATE:
+            df[c] = df[c] / sk
+        elif c in _RATE2:
+            df[c] = df[c] / k
+        elif c.endswith("_Nm"):
+            df[c] = df[c] * k ** 4
+        elif c.endswith("_N"):
+            df[c] = df[c] * k ** 3
+    extra = dict(track.meta.extra)
+    for key in ("dt_s", "t0_s"):
+        if key in extra:
+            extra[key] = extra[key] * sk
+    extra["froude_scaled_from"] = track.meta.scale
+    meta = replace(track.meta, scale=float(scale), ship=ship if ship is not None else track.meta.ship,
+                   extra=tuple(extra.items()))
     return Track(df, meta)
-
-
-# --- directories and manifests ----------------------------------------------------------------
-
-def read_manifest(directory) -> dict | None:
-    """The validated ``manifest.json`` of a track directory, or None if there is none."""
-    mpath = Path(directory) / MANIFEST_NAME
-    if not mpath.exists():
-        return None
-    raw = _load_json(mpath)
-    if not isinstance(raw, dict):
-        _fail(mpath, "must contain a JSON object with fields 'schema', 'description', 'tracks'")
-    schema = raw.get("schema", MANIFEST_SCHEMA)
-    if schema != MANIFEST_SCHEMA:
-        _fail(mpath, f"field 'schema' is {schema!r}; this version reads {MANIFEST_SCHEMA!r}")
-    tracks = raw.get("tracks")
-    if not isinstance(tracks, list) or not tracks:
-        _fail(mpath, "field 'tracks' must be a non-empty list of {\"file\": \"<name>.csv\", ...} entries")
-    files = []
-    for i, entry in enumerate(tracks):
-        f = entry.get("file") if isinstance(entry, dict) else entry
-        if not isinstance(f, str) or not f:
-            _fail(mpath, f"entry {i + 1} of 'tracks' has no 'file' name")
-        files.append(f)
-    if not isinstance(raw.get("description", ""), str):
-        _fail(mpath, "field 'description' must be a string")
-    return {"description": raw.get("description", ""), "files": files, "tracks": tracks}
-
-
-def tracks_in_dir(directory) -> list[Track]:
-    """All tracks of a directory: the files listed in ``manifest.json`` in its order, or else every
-    ``*.csv`` sorted by file name."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        _fail(directory, "track directory not found" if not directory.exists() else "is not a directory")
-    manifest = read_manifest(directory)
-    if manifest is not None:
-        paths = []
-        for f in manifest["files"]:
-            p = directory / f
-            if not p.is_file():
-                _fail(directory / MANIFEST_NAME, f"lists '{f}', which does not exist in {directory}")
-            paths.append(p)
-    else:
-        paths = sorted(p for p in directory.glob("*.csv") if p.is_file())
-        if not paths:
-            _fail(directory, "contains no *.csv track files")
-    tracks, names = [], {}
-    for p in paths:
-        tr = read_track(p)
-        if tr.name in names:
-            _fail(p, f"track name '{tr.name}' is also used by {names[tr.name]}; names must be unique")
-        names[tr.name] = p.name
-        tracks.append(tr)
-    return tracks
-
-
-def write_manifest(directory, tracks, description: str, overwrite: bool = False) -> Path:
-    """Write ``directory/manifest.json`` listing the track files (in the given order) with their
-    metadata.  ``tracks`` holds Track objects (file ``<name>.csv``, as written by
-    ``write_track(track, directory / f"{track.name}.csv")``) or CSV file names/paths in
-    ``directory``.  Every listed file must exist."""
-    directory = Path(directory)
-    mpath = directory / MANIFEST_NAME
-    if mpath.exists() and not overwrite:
-        _fail(mpath, "file exists; refusing to overwrite it (pass overwrite=True to replace it)")
-    entries = []
-    for item in tracks:
-        if isinstance(item, Track):
-            fname = f"{item.name}.csv"
-            tr = item
-            if not (directory / fname).is_file():
-                _fail(directory / fname, f"track '{item.name}' has not been written to {directory}")
-        else:
-            p = Path(item)
-            p = p if p.is_absolute() or p.parent != Path(".") else directory / p
-            try:
-                fname = p.resolve().relative_to(directory.resolve()).as_posix()
-            except ValueError:
-                _fail(p, f"is not inside {directory}")
-            tr = read_track(p)
-        entry = {"file": fname}
-        entry.update({k: v for k, v in _meta_to_json(tr.meta).items() if k != "schema"})
-        entry["rows"] = len(tr.data)
-        entry["duration_s"] = float(tr.data[C.T].iloc[-1] - tr.data[C.T].iloc[0])
-        entries.append(entry)
-    files = [e["file"] for e in entries]
-    dup = {f for f in files if files.count(f) > 1}
-    if dup:
-        _fail(mpath, f"file '{sorted(dup)[0]}' listed twice")
-    text = json.dumps({"schema": MANIFEST_SCHEMA, "description": str(description), "tracks": entries},
-                      indent=2, ensure_ascii=False, default=_json_default, allow_nan=False) + "\n"
-    directory.mkdir(parents=True, exist_ok=True)
-    with open(mpath, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
-    return mpath

@@ -11,7 +11,7 @@ SAMPLES = ROOT / "sample_tracks"
 
 def run_cli(*args, cwd=None, timeout=300):
     """Run `shipid ...` as a user would (a subprocess), return CompletedProcess."""
-    return subprocess.run([sys.executable, "-m", "engine.cli", *map(str, args)], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "shipid", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout)
 
 

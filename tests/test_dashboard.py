@@ -14,15 +14,16 @@ import pytest
 
 viser = pytest.importorskip("viser")
 
-from engine.coeffile import from_dict
-from engine.simulate import SimResult
-from engine.terms import display_name
-from engine.track import Track, write_track
+from shipid.engine.io.coeffile import from_dict
+from shipid.engine.sim import SimResult
+from shipid.engine.regression.terms import display_name
+from shipid.engine.track import Track
+from shipid.engine.io import write_track
 
-from dashboard import app as app_mod
-from dashboard import figures as F
-from dashboard import scene as S
-from dashboard.app import Dashboard, load_inputs
+from shipid.dashboard import app as app_mod
+from shipid.dashboard import figures as F
+from shipid.dashboard import scene as S
+from shipid.dashboard.app import Dashboard, load_inputs
 
 
 def free_port() -> int:
@@ -331,7 +332,7 @@ def test_upload_port_convention_and_simman_file(session, tmp_path):
     tr = session.tracks["zigzag_20_20_starboard"]
     df = tr.data.copy()
     df["delta_rad"] = -df["delta_rad"]                       # as a port-positive log would store it
-    from engine.track import TrackMeta
+    from shipid.engine.track import TrackMeta
     path = write_track(Track(df, TrackMeta(name="portlog")), tmp_path / "portlog.csv")
     (tmp_path / "portlog.meta.json").unlink()                # uploaded alone, without its sidecar
     name = session.add_upload("portlog.csv", path.read_bytes(), rudder_sign="port")

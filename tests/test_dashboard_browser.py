@@ -50,7 +50,7 @@ def browser():
 @pytest.fixture(scope="module")
 def served():
     viser = pytest.importorskip("viser")
-    from dashboard.app import Dashboard, load_inputs
+    from shipid.dashboard.app import Dashboard, load_inputs
     ship, tracks = load_inputs(None, "kvlcc2")
     port = _free_port()
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)

@@ -6,11 +6,11 @@ fitted set, on every manoeuvre type, including zig-zag reversal times and a dive
 import numpy as np
 import pytest
 
-import engine.fastsim as fastsim
-from engine import columns as C
-from engine.model import FittedModel
-from engine.ship import load_ship
-from engine.simulate import Acceleration, Schedule, TurningCircle, ZigZag, simulate
+from shipid.engine.sim import fastsim as fastsim
+from shipid.engine import columns as C
+from shipid.engine.sim import FittedModel
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import Acceleration, Schedule, TurningCircle, ZigZag, simulate
 
 pytestmark = pytest.mark.skipif(not fastsim.AVAILABLE, reason="numba not installed")
 

@@ -11,16 +11,17 @@ import pandas as pd
 import pytest
 
 from conftest import SAMPLES
-from engine import columns as C
-from engine.coeffile import from_dict, load_fit, save_fit, to_csv, to_dict, to_json
-from engine.errors import InputError
-from engine.identify import FitSettings, fit, reference_primed, regression_data, solve_equation
-from engine.metrics import track_metrics
-from engine.model import predict
-from engine.ship import load_ship
-from engine.simulate import TurningCircle, ZigZag, simulate
-from engine.terms import TermSet, preset
-from engine.track import Track, TrackMeta, tracks_in_dir
+from shipid.engine import columns as C
+from shipid.engine.io.coeffile import from_dict, load_fit, save_fit, to_csv, to_dict, to_json
+from shipid.engine.errors import InputError
+from shipid.engine.regression import FitSettings, fit, reference_primed, regression_data, solve_equation
+from shipid.engine.metrics import track_metrics
+from shipid.engine.sim import predict
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import TurningCircle, ZigZag, simulate
+from shipid.engine.regression.terms import TermSet, preset
+from shipid.engine.track import Track, TrackMeta
+from shipid.engine.io import tracks_in_dir
 
 FOUR = ["acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard", "turning_35_starboard"]
 
@@ -238,7 +239,7 @@ def test_cli_fit_predict_and_divergence_exit_3(cli, tmp_path):
 def test_force_decomposition_balances_the_equations(ship, tracks, merged):
     """Per-coefficient contributions on the fitted data: their sum is the hull force, and hull +
     known forces reproduce the inertial side to the residual RMS the fit reports."""
-    from engine.decompose import contribution_rms, decompose
+    from shipid.engine.regression.decompose import contribution_rms, decompose
 
     data = regression_data([tracks[n] for n in FOUR], ship, FitSettings(h=1.0))
     parts = decompose(merged.coefficient_dict, data, ship, xg=True)
@@ -254,7 +255,7 @@ def test_force_decomposition_balances_the_equations(ship, tracks, merged):
 
 def test_replay_of_a_track_with_the_fitted_set(ship, tracks, merged):
     """Replay the reference 20/20 port zig-zag's rudder and rps (open loop) from its initial state."""
-    from engine.model import FittedModel, replay_schedule
+    from shipid.engine.sim import FittedModel, replay_schedule
 
     tr = tracks["zigzag_20_20_port"]
     sched, init = replay_schedule(tr)

@@ -7,14 +7,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import columns as C
-from engine.errors import InputError
-from engine.loaders import (ColumnMapping, ColumnSpec, detect_format, froude_scale_track, latlon_to_local,
-                            load_hsva, load_mapped, load_mapped_segments, load_marin, load_track,
-                            quantum_3sig)
-from engine.metrics import track_metrics
-from engine.ship import load_ship
-from engine.track import Track, TrackMeta, write_track
+from shipid.engine import columns as C
+from shipid.engine.errors import InputError
+from shipid.engine.io import (ColumnMapping, ColumnSpec, detect_format, latlon_to_local, load_hsva, load_mapped, load_mapped_segments, load_marin, load_track, quantum_3sig)
+from shipid.engine.track import froude_scale_track
+from shipid.engine.metrics import track_metrics
+from shipid.engine.ship import load_ship
+from shipid.engine.track import Track, TrackMeta
+from shipid.engine.io import write_track
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "kvlcc2_simman2008"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="SIMMAN 2008 data folder not present")
@@ -356,7 +356,7 @@ def _marin_like(path, track, drop_row=None):
 
 @pytest.fixture(scope="module")
 def full_scale_zigzag():
-    from engine.simulate import ZigZag, simulate
+    from shipid.engine.sim import ZigZag, simulate
     ship = load_ship("kvlcc2_simman_full")
     res = simulate(ship, ZigZag(10, first="port"), dt=0.1352644, duration=700.0)
     return ship, res.track

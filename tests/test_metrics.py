@@ -7,12 +7,10 @@ import pandas as pd
 import pytest
 from scipy.optimize import brentq
 
-from engine import columns as C
-from engine.errors import InputError
-from engine.metrics import (InitialTurning, fit_circle, imo_check, initial_turning_distance,
-                            rudder_execute_time, track_metrics, turning_metrics, zigzag_10_limits,
-                            zigzag_metrics)
-from engine.track import Track, TrackMeta
+from shipid.engine import columns as C
+from shipid.engine.errors import InputError
+from shipid.engine.metrics import (InitialTurning, fit_circle, imo_check, initial_turning_distance, rudder_execute_time, track_metrics, turning_metrics, zigzag_10_limits, zigzag_metrics)
+from shipid.engine.track import Track, TrackMeta
 
 D2R = math.pi / 180.0
 RATE = 2.32  # deg/s, rudder rate (full scale)

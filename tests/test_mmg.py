@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from engine.mmg import ARRAY, MMGModel, trim_rps
-from engine.ship import load_ship
+from shipid.engine.sim.mmg import ARRAY, MMGModel, trim_rps
+from shipid.engine.ship import load_ship
 
 
 @pytest.fixture(scope="module")

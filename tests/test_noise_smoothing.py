@@ -5,15 +5,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import columns as C
-from engine.errors import InputError
-from engine.identify import FitSettings, regression_data
-from engine.kinematics import body_kinematics
-from engine.noise import DGPS, RTK, NoiseModel
-from engine.ship import load_ship
-from engine.simulate import ZigZag, simulate
-from engine.smoothing import (diff_noise_sigma, rts_smooth, smoothed_kinematics, smoothed_regression_data,
-                              smoothed_track_kinematics)
+from shipid.engine import columns as C
+from shipid.engine.errors import InputError
+from shipid.engine.regression import FitSettings, regression_data
+from shipid.engine.kinematics import body_kinematics
+from shipid.engine.noise import DGPS, RTK, NoiseModel
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import ZigZag, simulate
+from shipid.engine.kinematics.smoothing import (diff_noise_sigma, rts_smooth, smoothed_kinematics, smoothed_regression_data, smoothed_track_kinematics)
 
 KIN = (C.U, C.V, C.R, C.UDOT, C.VDOT, C.RDOT)
 

@@ -16,7 +16,7 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_test_one():
 
 
 def test_readme_mapping_example_is_a_valid_mapping(tmp_path):
-    from engine.loaders import ColumnMapping
+    from shipid.engine.io import ColumnMapping
 
     text = (ROOT / "README.md").read_text()
     doc = json.loads(re.findall(r"```json\n(.*?)\n```", text, re.S)[0])

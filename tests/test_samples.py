@@ -2,7 +2,7 @@
 import numpy as np
 
 from conftest import SAMPLES
-from engine.track import read_manifest, read_track
+from shipid.engine.io import read_manifest, read_track
 
 
 def test_shipid_samples_regenerates_the_shipped_tracks(cli, tmp_path):

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from engine.errors import InputError
-from engine.ship import froude_scale, load_ship, ship_from_dict
+from shipid.engine.errors import InputError
+from shipid.engine.ship import froude_scale, load_ship, ship_from_dict
 
 
 def test_kvlcc2_mass_properties_match_design_table():
@@ -27,8 +27,8 @@ def test_l7_is_froude_scaled():
 
 def _doc():
     import tomllib
-    from engine.ship import SHIPS_DIR
-    return tomllib.loads((SHIPS_DIR / "kvlcc2.toml").read_text())
+    from shipid.engine.ship import preset_toml
+    return tomllib.loads(preset_toml("kvlcc2"))
 
 
 @pytest.mark.parametrize("section,field,value,needle", [

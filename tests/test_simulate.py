@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from engine import columns as C
-from engine.errors import InputError
-from engine.metrics import track_metrics
-from engine.model import FittedModel
-from engine.ship import load_ship
-from engine.simulate import Schedule, TurningCircle, ZigZag, default_dt, simulate
+from shipid.engine import columns as C
+from shipid.engine.errors import InputError
+from shipid.engine.metrics import track_metrics
+from shipid.engine.sim import FittedModel
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import Schedule, TurningCircle, ZigZag, default_dt, simulate
 
 
 @pytest.fixture(scope="module")

@@ -8,13 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import columns as C
-from engine.errors import InputError
-from engine import terms as T
-from engine.terms import (
-    TermSet, dimensional_value, display_name, nondimensional_factor, parse_term, preset,
-    regressor, regressor_matrix,
-)
+from shipid.engine import columns as C
+from shipid.engine.errors import InputError
+from shipid.engine.regression import terms as T
+from shipid.engine.regression.terms import (TermSet, dimensional_value, display_name, nondimensional_factor, parse_term, preset, regressor, regressor_matrix)
 
 # Thesis Table K.1
 RHO, L, D, U = 1025.0, 320.0, 20.8, 7.97382

@@ -7,10 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import columns as C
-from engine.errors import InputError
-from engine.track import (Track, TrackMeta, read_manifest, read_track, sidecar_path, tracks_in_dir,
-                          write_manifest, write_track)
+from shipid.engine import columns as C
+from shipid.engine.errors import InputError
+from shipid.engine.track import Track, TrackMeta
+from shipid.engine.io import (read_manifest, read_track, sidecar_path, tracks_in_dir, write_manifest, write_track)
 
 HEADER = "t_s,x_m,y_m,psi_deg,delta_deg,n_rps"
 GOOD_ROWS = ["0.0,0.0,0.0,0.0,0.0,1.75",

@@ -57,14 +57,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import columns as C
-from engine.analytic import THESIS_CASES, THESIS_MASS_KG, THESIS_U0_MPS
-from engine.identify import FitSettings, fit, regression_data, solve_equation
-from engine.model import FittedModel
-from engine.ship import load_ship
-from engine.simulate import Schedule, simulate
-from engine.terms import TermSet, regressor
-from engine.track import Track
+from shipid.engine import columns as C
+from shipid.engine.analytic import THESIS_CASES, THESIS_MASS_KG, THESIS_U0_MPS
+from shipid.engine.regression import FitSettings, fit, regression_data, solve_equation
+from shipid.engine.sim import FittedModel
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import Schedule, simulate
+from shipid.engine.regression.terms import TermSet, regressor
+from shipid.engine.track import Track
 
 # ================================================================================================
 # Setting and helpers

@@ -14,9 +14,11 @@ import math
 from dataclasses import asdict, fields
 from pathlib import Path
 
-from .errors import InputError
-from .identify import EquationFit, FitResult, FitSettings, Unresolved
-from .terms import TermSet, parse_term, si_unit
+from ..errors import InputError
+from ..regression.fit import FitResult
+from ..regression.settings import FitSettings
+from ..regression.solve import EquationFit, Unresolved
+from ..regression.terms import TermSet, parse_term, si_unit
 
 SCHEMA = "shipid.coefficients"
 VERSION = 1

@@ -18,13 +18,13 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from . import columns as C
-from .errors import InputError
+from .. import columns as C
+from ..errors import InputError
+from ..regression.terms import parse_term
+from ..ship import Ship
+from ..track import Track
 from .mmg import ARRAY, MATH, MMGModel
-from .ship import Ship
 from .simulate import Schedule, SimResult, simulate
-from .terms import parse_term
-from .track import Track
 
 # factor -> index into the (u, |u|, v, |v|, r, |r|) value tuple
 _IDX = {"u": 0, "|u|": 1, "v": 2, "|v|": 3, "r": 4, "|r|": 5}
@@ -172,7 +172,7 @@ def replay_schedule(track: Track) -> tuple[Schedule, tuple]:
     if all(c in df.columns for c in (C.U, C.V, C.R)):
         init = (float(df[C.U].iloc[0]), float(df[C.V].iloc[0]), float(df[C.R].iloc[0]))
     else:
-        from .kinematics import track_kinematics
+        from ..kinematics import track_kinematics
         t = df[C.T].to_numpy()
         h = float(np.median(np.diff(t)))
         kin = track_kinematics(track, h)

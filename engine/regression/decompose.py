@@ -6,9 +6,9 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-from . import columns as C
-from .identify import KN, KX, KY, rigid_body_side
-from .ship import Ship
+from .. import columns as C
+from ..ship import Ship
+from .data import KN, KX, KY, rigid_body_side
 from .terms import parse_term, regressor
 
 

@@ -35,11 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.signal import savgol_filter
 
-from . import columns as C
-from .errors import InputError
-from .track import Track
+from .. import columns as C
+from ..errors import InputError
+from ..track import Track
 
 __all__ = [
     "MIN_SAMPLES",
@@ -310,6 +309,8 @@ def savgol(a, window, polyorder):
         raise InputError(f"savgol polyorder must be a non-negative integer, got {polyorder!r}")
     if polyorder >= window:
         raise InputError(f"savgol polyorder {polyorder} must be smaller than the window {window}")
+    from scipy.signal import savgol_filter   # lazy: scipy.signal costs ~0.4 s to import
+
     return savgol_filter(a, window, int(polyorder), mode="interp")
 
 

@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from . import columns as C
-from .errors import InputError
+from .. import columns as C
+from ..errors import InputError
+from ..ship import Ship
+from ..track import Track, TrackMeta
 from .mmg import ARRAY, MATH, MMGModel, trim_rps
-from .ship import Ship
-from .track import Track, TrackMeta
 
 
 # ------------------------------------------------------------------------------ manoeuvres

@@ -1,125 +1,22 @@
-"""Ship parameters: frozen dataclasses loaded from TOML presets in engine/ships/.
-
-All values SI (m, kg, s, rad) except where a name says otherwise; MMG interaction factors and hull
-derivatives are non-dimensional exactly as in Yasukawa & Yoshimura (2015) / DESIGN §4.
-"""
+"""Ship files: TOML presets (package data in engine/ship/presets/) or a user's file, validated into
+a `Ship`; every problem names the file, section and field."""
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, fields, replace
+from dataclasses import fields, replace
+from importlib import resources
 from pathlib import Path
 
-from .errors import InputError
-
-SHIPS_DIR = Path(__file__).with_name("ships")
-
-
-@dataclass(frozen=True)
-class Particulars:
-    L_pp: float          # m
-    B: float             # m
-    d: float             # m
-    displacement: float  # m^3
-    x_G: float           # m, CG forward of midship
-    C_b: float
-    rho: float           # kg/m^3
+from ..errors import InputError
+from .params import HullMMG, Mass, Particulars, Propeller, Rudder, Ship
+from .scaling import froude_scale
 
 
-@dataclass(frozen=True)
-class Mass:
-    m: float     # kg
-    I_zG: float  # kg m^2, about the CG
-    m_x: float   # kg, added mass in surge
-    m_y: float   # kg, added mass in sway
-    J_z: float   # kg m^2, added moment of inertia in yaw
+def _presets():
+    """The folder of bundled presets (a Traversable: works from a wheel or a checkout)."""
+    return resources.files(__package__) / "presets"
 
-
-@dataclass(frozen=True)
-class Propeller:
-    D_P: float
-    t_P: float
-    w_P0: float
-    x_P: float   # x_P / L_pp
-    k0: float
-    k1: float
-    k2: float
-    C1: float
-    C2_pos: float
-    C2_neg: float
-
-
-@dataclass(frozen=True)
-class Rudder:
-    A_R: float
-    H_R: float
-    t_R: float
-    a_H: float
-    x_H: float   # x_H / L_pp
-    x_R: float   # x_R / L_pp
-    epsilon: float
-    kappa: float
-    l_R: float   # l_R / L_pp
-    gamma_R_neg: float
-    gamma_R_pos: float
-    f_alpha: float
-    rate: float      # rad/s, steering gear rate limit
-    max_angle: float  # rad
-
-
-@dataclass(frozen=True)
-class HullMMG:
-    """MMG hull derivatives (primed, Yasukawa & Yoshimura 2015 eq. 9-11)."""
-    R0: float
-    X_vv: float
-    X_vr: float
-    X_rr: float
-    X_vvvv: float
-    Y_v: float
-    Y_r: float
-    Y_vvv: float
-    Y_vvr: float
-    Y_vrr: float
-    Y_rrr: float
-    N_v: float
-    N_r: float
-    N_vvv: float
-    N_vvr: float
-    N_vrr: float
-    N_rrr: float
-
-
-@dataclass(frozen=True)
-class Ship:
-    name: str
-    description: str
-    scale: float            # model scale ratio lambda (1 = full scale)
-    particulars: Particulars
-    mass: Mass
-    propeller: Propeller
-    rudder: Rudder
-    hull: HullMMG | None    # reference MMG hull model (None if the ship only has propeller/rudder data)
-    approach_speed: float   # m/s
-
-    @property
-    def L(self) -> float:
-        return self.particulars.L_pp
-
-    @property
-    def I_z(self) -> float:
-        """Yaw moment of inertia about midship, I_zG + m x_G^2 (kg m^2)."""
-        return self.mass.I_zG + self.mass.m * self.particulars.x_G ** 2
-
-    @property
-    def half_rho_L2_d(self) -> float:
-        p = self.particulars
-        return 0.5 * p.rho * p.L_pp ** 2 * p.d
-
-    def with_mass(self, **kw) -> "Ship":
-        return replace(self, mass=replace(self.mass, **kw))
-
-
-# ---------------------------------------------------------------- loading and validation
 
 def _section(doc: dict, key: str, where: str) -> dict:
     sec = doc.get(key)
@@ -155,7 +52,7 @@ _FRACTION = {"t_P", "w_P0", "t_R"}  # must lie in [0, 1)
 
 
 def ship_from_dict(doc: dict, where: str = "ship") -> Ship:
-    """Build and validate a Ship from a parsed TOML document (see engine/ships/kvlcc2.toml)."""
+    """Build and validate a Ship from a parsed TOML document (see engine/ship/presets/kvlcc2.toml)."""
     if "base" in doc:
         base = load_ship(str(doc["base"]))
         _check_unknown(doc, {"name", "description", "base", "scale", "rho", "approach_speed"}, where)
@@ -209,42 +106,78 @@ def ship_from_dict(doc: dict, where: str = "ship") -> Ship:
 
 
 def available_ships() -> list[str]:
-    return sorted(p.stem for p in SHIPS_DIR.glob("*.toml"))
+    """Names of the bundled ship presets."""
+    return sorted(p.name[:-5] for p in _presets().iterdir() if p.name.endswith(".toml"))
+
+
+def preset_toml(name: str) -> str:
+    """The TOML text of a bundled preset (a starting point for a ship file of your own)."""
+    res = _presets() / f"{name}.toml"
+    if "/" in name or not res.is_file():
+        raise InputError(f"unknown ship preset '{name}'; presets: {', '.join(available_ships())}")
+    return res.read_text(encoding="utf-8")
 
 
 def load_ship(name_or_path: str) -> Ship:
-    """Load a preset by name (engine/ships/NAME.toml) or a TOML file by path."""
+    """Load a preset by name (engine/ship/presets/NAME.toml) or a TOML file by path."""
     path = Path(name_or_path)
-    if not (path.suffix == ".toml" and path.exists()):
-        path = SHIPS_DIR / f"{name_or_path}.toml"
-        if not path.exists():
+    if path.suffix == ".toml" and path.exists():
+        where = str(path.name)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read the ship file: {exc.strerror or exc}") from None
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{path}: not a UTF-8 text file (byte {exc.start}): save the ship file as UTF-8") from None
+    else:
+        res = _presets() / f"{name_or_path}.toml"
+        if "/" in str(name_or_path) or not res.is_file():
             raise InputError(f"unknown ship '{name_or_path}'; presets: {', '.join(available_ships())}"
                              " (or give a path to a .toml file)")
+        where, text = res.name, res.read_text(encoding="utf-8")
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
-    return ship_from_dict(doc, where=str(path.name))
+        raise InputError(f"{where}: not valid TOML: {exc}") from None
+    return ship_from_dict(doc, where=where)
 
 
-def froude_scale(ship: Ship, lam: float, rho: float | None = None) -> Ship:
-    """Geometrically similar ship scaled down by lam (lengths / lam), Froude similarity.
+def check_ship_for_tracks(ship: Ship, tracks, what: str = "track") -> None:
+    """Refuse a ship at another scale than a track says it was recorded at (lengths, masses and
+    times would all be wrong); warn when a track names another ship at the same scale."""
+    from ..errors import warn
 
-    Lengths / lam, volumes / lam^3, speeds and times / sqrt(lam) (so rates * sqrt(lam)), masses
-    = rho * volume, inertias scale with rho L^5.  Non-dimensional data are unchanged.
+    for t in tracks:
+        scale = t.meta.scale
+        if scale and abs(scale / ship.scale - 1) > 1e-6:
+            raise InputError(f"{what} '{t.name}' is at scale 1:{scale:g} but ship '{ship.name}' is at "
+                             f"1:{ship.scale:g}: choose a ship of the same scale (--ship), or convert the "
+                             f"track (froude_scale_track)")
+        if t.meta.ship and t.meta.ship != ship.name:
+            warn(f"{what} '{t.name}' was recorded for ship '{t.meta.ship}', using '{ship.name}'")
+
+
+def resolve_ship(spec=None, tracks=(), *, fitted_for: str | None = None, what: str = "track") -> Ship:
+    """The ship a command works with, checked against its tracks.
+
+    spec: a `Ship`, a preset name or a TOML path; else `fitted_for` (the ship a coefficient set
+    names); else the ship named in the tracks' metadata (all must agree); else 'kvlcc2'.  A ship at
+    another scale than a track is an error (`check_ship_for_tracks`).
     """
-    if lam <= 0:
-        raise InputError(f"scale factor must be > 0, got {lam}")
-    rho_new = ship.particulars.rho if rho is None else rho
-    k_rho = rho_new / ship.particulars.rho
-    p = ship.particulars
-    part = replace(p, L_pp=p.L_pp / lam, B=p.B / lam, d=p.d / lam, displacement=p.displacement / lam ** 3,
-                   x_G=p.x_G / lam, rho=rho_new)
-    km, kI = k_rho / lam ** 3, k_rho / lam ** 5
-    mass = Mass(m=ship.mass.m * km, I_zG=ship.mass.I_zG * kI, m_x=ship.mass.m_x * km,
-                m_y=ship.mass.m_y * km, J_z=ship.mass.J_z * kI)
-    prop = replace(ship.propeller, D_P=ship.propeller.D_P / lam)
-    rud = replace(ship.rudder, A_R=ship.rudder.A_R / lam ** 2, H_R=ship.rudder.H_R / lam,
-                  rate=ship.rudder.rate * math.sqrt(lam))
-    return replace(ship, scale=ship.scale * lam, particulars=part, mass=mass, propeller=prop, rudder=rud,
-                   approach_speed=ship.approach_speed / math.sqrt(lam))
+    if isinstance(spec, Ship):
+        ship = spec
+    else:
+        if spec is None:
+            named = {t.meta.ship for t in tracks if t.meta.ship}
+            if fitted_for:
+                spec = fitted_for
+            elif len(named) > 1:
+                raise InputError(f"the {what}s name different ships ({', '.join(sorted(named))}): give the ship")
+            else:
+                spec = named.pop() if named else "kvlcc2"
+        ship = load_ship(str(spec))
+    if fitted_for is not None and ship.name != fitted_for:
+        raise InputError(f"the coefficient set was fitted for ship '{fitted_for}', not '{ship.name}': its SI "
+                         f"coefficients belong to that ship's size and mass (use that ship or refit)")
+    check_ship_for_tracks(ship, tracks, what)
+    return ship

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from .ship import Ship
+from .params import Ship
 
 
 def clarke_primed(L: float, B: float, T: float, C_b: float) -> dict[str, float]:

@@ -51,10 +51,10 @@ import pandas as pd
 from scipy.linalg import cho_solve_banded, cholesky_banded, LinAlgError
 from scipy.optimize import minimize_scalar
 
-from . import columns as C
-from .errors import InputError
-from .kinematics import MIN_SAMPLES, body_kinematics, parse_filter
-from .track import Track
+from .. import columns as C
+from ..errors import InputError
+from ..track import Track
+from .differentiate import MIN_SAMPLES, body_kinematics, parse_filter
 
 __all__ = ["ChannelSmooth", "rts_smooth", "diff_noise_sigma", "smooth_states", "smoothed_kinematics",
            "smoothed_track_kinematics", "smoothed_regression_data", "METHODS"]
@@ -397,7 +397,7 @@ def smoothed_kinematics(t, x, y, psi, h, method: str = "rts", *, filter=None, or
 def smoothed_track_kinematics(track: Track, h, method: str = "rts", **kw) -> pd.DataFrame:
     """``smoothed_kinematics`` on a Track plus its other numeric columns (delta, n, thrust, ...)
     linearly interpolated onto the output grid (``kinematics.track_kinematics`` with this smoother)."""
-    from .kinematics import track_kinematics
+    from .differentiate import track_kinematics
 
     return track_kinematics(track, h, kinematics=lambda t, x, y, psi, h_: smoothed_kinematics(
         t, x, y, psi, h_, method, **kw))
@@ -409,7 +409,7 @@ def smoothed_regression_data(tracks: Sequence[Track], ship, settings=None, metho
     """``identify.regression_data`` with the kinematics of ``smoothed_track_kinematics`` (each track
     smoothed and differentiated separately).  ``trim_s`` drops that many seconds at both ends of
     each track (edge samples are the least certain).  Pass the result as ``identify.fit(..., data=...)``."""
-    from .identify import TRACK_COL, FitSettings, regression_data
+    from ..regression import TRACK_COL, FitSettings, regression_data
 
     settings = (settings or FitSettings()).validated()
     out = regression_data(tracks, ship, settings, weights,

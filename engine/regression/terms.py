@@ -29,8 +29,8 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from . import columns as C
-from .errors import InputError
+from .. import columns as C
+from ..errors import InputError
 
 EQUATIONS = ("X", "Y", "N")
 VELOCITY_FACTORS = ("u", "|u|", "v", "|v|")

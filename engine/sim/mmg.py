@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .ship import Ship
+from ..errors import InputError
+from ..ship import Ship
 
 _TINY_U = 1e-9   # m/s, guards divisions by U when the ship is at rest
 _TINY_N = 1e-12  # rps

@@ -1,0 +1,82 @@
+"""What the two SIMMAN 2008 KVLCC2 formats share: the model scale, file names, whitespace rows,
+3-significant-digit quanta."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .location import fail as _fail
+from .text import check_ascii as _check_ascii
+
+#: model scale of the SIMMAN 2008 KVLCC2 models (HSVA and MARIN)
+SIMMAN_SCALE = 45.714
+HSVA_RE = re.compile(r"Z_(\d+)_(\d+)(?:_([PS]))?$", re.I)
+MARIN_RE = re.compile(r"zz_([+-]?\d+)_m$", re.I)
+
+
+def parse_whitespace_rows(path, lines, first: int, names: tuple, *, skip_empty_fields=True):
+    """Parse data lines ``lines[first:]`` (whitespace separated, len(names) numbers each).
+
+    Blank lines (or lines of tabs only) are skipped.  Returns (array (n, k), line numbers)."""
+    k = len(names)
+    rows, line_nos = [], []
+    for i in range(first, len(lines)):
+        s = lines[i]
+        if not s.strip():
+            continue
+        ln = i + 1
+        _check_ascii(path, ln, s)
+        cells = s.split()
+        if len(cells) != k:
+            _fail(path, f"{len(cells)} values but this format has {k} columns "
+                  f"({', '.join(names)})" + (" - the file looks truncated" if len(cells) < k and i == len(lines) - 1 else ""),
+                  line=ln)
+        rows.append(cells)
+        line_nos.append(ln)
+    if len(rows) < 2:
+        _fail(path, f"has {len(rows)} data rows; a track needs at least 2")
+    try:
+        arr = np.array(rows, dtype=float)
+    except ValueError:
+        for r, ln in zip(rows, line_nos):
+            for j, c in enumerate(r):
+                try:
+                    float(c)
+                except ValueError:
+                    _fail(path, f"{c!r} is not a number", line=ln, col=f"{j + 1} ({names[j]})")
+        raise AssertionError("unreachable")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        _fail(path, f"value {rows[i][j]!r} is not finite", line=line_nos[i], col=f"{j + 1} ({names[j]})")
+    return arr, np.asarray(line_nos)
+
+
+
+def parse_simman_name(path) -> dict:
+    """Manoeuvre facts from a SIMMAN file name: rudder_deg, switch_deg, first ('port'|'starboard')."""
+    stem = Path(path).stem
+    m = HSVA_RE.search(stem)
+    if m and "marin" not in stem.lower():
+        side = {"P": "port", "S": "starboard", None: "starboard"}[(m.group(3) or "").upper() or None]
+        return {"rudder_deg": float(int(m.group(1))), "switch_deg": float(int(m.group(2))), "first": side}
+    m = MARIN_RE.search(stem)
+    if m:
+        a = int(m.group(1))
+        # MARIN names give the first rudder in the source convention (positive = to port)
+        return {"rudder_deg": float(abs(a)), "switch_deg": float(abs(a)),
+                "first": "port" if a > 0 else "starboard"}
+    return {}
+
+
+def quantum_3sig(v) -> np.ndarray:
+    """Resolution of values written with 3 significant digits (d.ddE+xx): 10^(exponent - 2)."""
+    v = np.abs(np.asarray(v, dtype=float))
+    with np.errstate(divide="ignore"):
+        e = np.floor(np.log10(np.where(v > 0, v, 1.0)))
+    # a value like 9.995 rounds up to 1.00E+01: the exponent is that of the written value
+    return np.where(v > 0, 10.0 ** (e - 2), 0.0)
+
+

@@ -1,0 +1,118 @@
+"""Regression data: the tracks differentiated (each on its own), the known forces, the rigid-body
+side of the equations of motion (thesis eqs. 6.1-6.3 with the x_G terms of DESIGN §6)."""
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .. import columns as C
+from ..errors import InputError
+from ..kinematics import track_kinematics
+from ..ship import Ship
+from ..sim.mmg import ARRAY, MMGModel
+from ..track import Track
+from .settings import FitSettings
+
+KX, KY, KN = "known_X_N", "known_Y_N", "known_N_Nm"
+TRACK_COL = "track"
+
+
+def default_h(ship: Ship, tracks: Sequence[Track] = ()) -> float:
+    """1 s at full scale (thesis ch. 7), Froude-scaled to the ship's scale; not finer than the
+    coarsest sampling interval of the tracks (e.g. a 2 s simulated track is differentiated at 2 s)."""
+    h = 1.0 / math.sqrt(ship.scale)
+    for tr in tracks:
+        t = tr.data[C.T].to_numpy() if C.T in tr.data else np.zeros(0)
+        if t.size > 1:
+            h = max(h, float(np.median(np.diff(t))))
+    return h
+
+
+# ----------------------------------------------------------------------------- regression data
+
+def known_forces(kin: pd.DataFrame, ship: Ship, mode: str, where: str = "track") -> pd.DataFrame:
+    """Known force columns (KX, KY, KN) on a kinematics table."""
+    have_cols = all(c in kin.columns for c in (C.FX, C.FY, C.FN))
+    if mode == "auto":
+        mode = "columns" if have_cols else "model"
+    if mode == "columns":
+        if not have_cols:
+            raise InputError(f"{where}: known='columns' needs columns X_N, Y_N, N_Nm")
+        return pd.DataFrame({KX: kin[C.FX], KY: kin[C.FY], KN: kin[C.FN]}, index=kin.index)
+    for col in (C.DELTA, C.N_PROP):
+        if col not in kin.columns:
+            raise InputError(f"{where}: known forces from the propeller/rudder models need column {col}")
+    n = kin[C.N_PROP].to_numpy()
+    if np.any(n < 0):
+        i = int(np.flatnonzero(n < 0)[0])
+        raise InputError(f"{where}: column n_rps is negative ({n[i]:g} rps at t = {kin[C.T].iloc[i]:g} s): the "
+                         f"MMG K_T polynomial is for forward thrust only (no four-quadrant propeller model); "
+                         f"cut the astern part of the track or supply known forces (X_N, Y_N, N_Nm)")
+    X_P, X_R, Y_R, N_R, _ = MMGModel(ship).propeller_rudder(
+        kin[C.U].to_numpy(), kin[C.V].to_numpy(), kin[C.R].to_numpy(), kin[C.DELTA].to_numpy(),
+        kin[C.N_PROP].to_numpy(), ARRAY)
+    if mode == "thrust":
+        if C.THRUST not in kin.columns:
+            raise InputError(f"{where}: known='thrust' needs a measured thrust_N column")
+        X_P = (1.0 - ship.propeller.t_P) * kin[C.THRUST].to_numpy()
+    return pd.DataFrame({KX: X_P + X_R, KY: Y_R, KN: N_R}, index=kin.index)
+
+
+def _kinematics(track: Track, h: float, filt: str) -> pd.DataFrame:
+    """Kinematics of one track on the h-grid: Richardson differentiation after an optional
+    moving-average / Savitzky-Golay filter, or the RTS smoother of engine/smoothing.py ('rts')."""
+    if filt == "rts":
+        from ..kinematics.smoothing import smoothed_track_kinematics
+
+        return smoothed_track_kinematics(track, h, "rts")
+    return track_kinematics(track, h, filt)
+
+
+def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings = FitSettings(),
+                    weights: Sequence[float] | None = None, kinematics=None) -> pd.DataFrame:
+    """Differentiate each track separately, add known forces, stack the rows (thesis §7.7.2).
+
+    Never differentiates across a join.  Returns a DataFrame with the kinematics columns, delta,
+    n, the known forces, a 'track' column (track index) and a 'weight' column.  kinematics:
+    optional callable (track, h) -> kinematics DataFrame replacing the settings' filter.
+    """
+    settings = settings.validated()
+    if not tracks:
+        raise InputError("no tracks selected for the fit")
+    if weights is not None and len(weights) != len(tracks):
+        raise InputError(f"{len(weights)} weights given for {len(tracks)} tracks")
+    h = settings.h if settings.h is not None else default_h(ship, tracks)
+    parts = []
+    for i, tr in enumerate(tracks):
+        kin = kinematics(tr, h) if kinematics is not None else _kinematics(tr, h, settings.filter)
+        if settings.trim_edges:
+            k = settings.trim_edges
+            if len(kin) <= 2 * k + 1:
+                raise InputError(f"track '{tr.name}': {len(kin)} rows at h = {h:g} s, too few to trim {k} at each end")
+            kin = kin.iloc[k:-k].reset_index(drop=True)
+        kf = known_forces(kin, ship, settings.known, where=f"track '{tr.name}'")
+        df = pd.concat([kin, kf], axis=1)
+        df[TRACK_COL] = i
+        w = 1.0 if weights is None else float(weights[i])
+        if not (math.isfinite(w) and w >= 0):
+            raise InputError(f"weight of track '{tr.name}' must be >= 0, got {w}")
+        df["weight"] = w
+        parts.append(df)
+    out = pd.concat(parts, ignore_index=True)
+    out.attrs.update(h_s=h, filter=settings.filter, tracks=tuple(t.name for t in tracks))
+    return out
+
+
+def rigid_body_side(data: Mapping, ship: Ship, xg: bool) -> dict[str, np.ndarray]:
+    """Right-hand sides m(udot - v r - x_G r^2), m(vdot + u r + x_G rdot), I_z rdot + m x_G (vdot + u r)."""
+    m = ship.mass.m
+    xG = ship.particulars.x_G if xg else 0.0
+    Iz = ship.mass.I_zG + m * xG ** 2
+    u, v, r = (np.asarray(data[c], float) for c in (C.U, C.V, C.R))
+    ud, vd, rd = (np.asarray(data[c], float) for c in (C.UDOT, C.VDOT, C.RDOT))
+    return {"X": m * (ud - v * r - xG * r * r),
+            "Y": m * (vd + u * r + xG * rd),
+            "N": Iz * rd + m * xG * (vd + u * r)}

@@ -1,0 +1,185 @@
+"""Identification (the fit): tracks -> regression matrices -> coefficients with SVD diagnostics (thesis ch. 6).
+
+Per equation (thesis eqs. 6.1-6.8, with the rigid-body terms about midship of DESIGN §6):
+
+    sum X_i phi_i + X_P + X_R = m (udot - v r - x_G r^2)
+    sum Y_i phi_i + Y_R       = m (vdot + u r + x_G rdot)
+    sum N_i phi_i + N_R       = I_z rdot + m x_G (vdot + u r),     I_z = I_zG + m x_G^2
+
+i.e. A x = b with A the regressors and b the rigid-body side minus the known forces.  With
+``xg=False`` the origin is taken at the CG (x_G = 0, I_z = I_zG), as the thesis effectively does.
+
+Solving: the columns of A are scaled to unit norm, A_s = U S V^T, and x_s = V S^+ U^T b with the
+singular values below ``rcond * s_max`` (or beyond a chosen rank) discarded, optionally with ridge
+filter factors s^2 / (s^2 + k); then x = x_s / ||a_j||.  The discarded right singular vectors are the
+*unresolved directions*: coefficient combinations the data cannot determine.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from ..ship import Ship
+from ..track import Track
+from .data import KN, KX, KY, default_h, regression_data, rigid_body_side
+from .settings import FitSettings
+from .solve import EquationFit, solve_equation
+from .terms import TermSet, nondimensional_factor, parse_term, regressor
+
+
+@dataclass(frozen=True)
+class FitResult:
+    ship: str
+    set_name: str
+    names: tuple                         # all fitted + fixed coefficient names, in set order
+    coefficients: tuple                  # ((name, SI value), ...)
+    nondimensional: tuple                # ((name, primed value), ...)
+    equations: tuple                     # EquationFit for X, Y, N
+    settings: FitSettings
+    provenance: tuple                    # ((key, value), ...)
+    xg: bool = True
+
+    @property
+    def coefficient_dict(self) -> dict:
+        return dict(self.coefficients)
+
+    @property
+    def primed_dict(self) -> dict:
+        return dict(self.nondimensional)
+
+    def equation(self, eq: str) -> EquationFit:
+        return next(e for e in self.equations if e.equation == eq)
+
+    def std_error(self, name: str) -> float | None:
+        for e in self.equations:
+            if name in e.names:
+                return e.std_errors[e.names.index(name)]
+        return None
+
+
+def nondim_scales(ship: Ship) -> tuple[float, float, float, float]:
+    p = ship.particulars
+    return p.rho, p.L_pp, p.d, ship.approach_speed
+
+
+def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettings = FitSettings(), *,
+        fixed: Mapping[str, float] | None = None, weights: Sequence[float] | None = None,
+        data: pd.DataFrame | None = None) -> FitResult:
+    """Fit the coefficients of `terms` to the merged tracks (thesis §6.1, §7.7).
+
+    fixed: coefficients known from an earlier fit (sequential use, thesis §7.7.1): their forces are
+    subtracted and they are not refitted.  data: precomputed `regression_data` (the dashboard caches
+    it per track selection and h/filter).
+    """
+    settings = settings.validated()
+    if len(terms) == 0:
+        raise InputError("the coefficient set is empty: switch on at least one coefficient")
+    if data is None:
+        data = regression_data(tracks, ship, settings, weights)
+    if "weight" in data and np.any(data["weight"].to_numpy() == 0):   # rows that do not count
+        attrs = dict(data.attrs)
+        data = data.loc[data["weight"].to_numpy() > 0].reset_index(drop=True)
+        data.attrs.update(attrs)
+    if len(data) == 0:
+        raise InputError("no regression rows: every selected track has weight 0 or no samples")
+    fixed = dict(fixed or {})
+    fixed_terms = {}
+    spelling = {t.key: t.name for t in terms}
+    for name, val in fixed.items():
+        t = parse_term(name)
+        if not isinstance(val, (int, float)) or not math.isfinite(float(val)):
+            raise InputError(f"fixed coefficient {name} is not finite")
+        name = spelling.get(t.key, name)        # Xvur fixed in a set that spells it Xrvu
+        fixed_terms[name] = (parse_term(name), float(val))
+    fixed_keys = {t.key for t, _ in fixed_terms.values()}
+    rhs = rigid_body_side(data, ship, settings.xg)
+    known = {"X": data[KX].to_numpy(), "Y": data[KY].to_numpy(), "N": data[KN].to_numpy()}
+    sw = np.sqrt(data["weight"].to_numpy()) if "weight" in data else np.ones(len(data))
+    rho, L, d, U = nondim_scales(ship)
+    eqs = []
+    coeffs, primed = {}, {}
+    for eq in ("X", "Y", "N"):
+        b = rhs[eq] - known[eq]
+        fx = []
+        for name, (t, val) in fixed_terms.items():
+            if t.equation == eq:
+                b = b - val * regressor(t, data)
+                fx.append((name, val))
+        eq_terms = [t for t in terms.by_equation(eq) if t.key not in fixed_keys]
+        A = (np.column_stack([regressor(t, data) for t in eq_terms]) if eq_terms
+             else np.zeros((len(data), 0)))
+        if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
+            raise InputError(f"equation {eq}: non-finite values in the regression data")
+        pf = [nondimensional_factor(t, rho, L, d, U) for t in eq_terms]
+        extra_warn = []
+        if not np.any(known[eq]) and np.any(rhs[eq]):
+            extra_warn.append(f"no known force acts in {eq}: the equation is homogeneous, so the fit can only "
+                              f"return the trivial balance (added masses ~ -m or +m); add a manoeuvre with "
+                              f"propeller/rudder or external forces")
+        ef = solve_equation(eq, A * sw[:, None], b * sw, [t.name for t in eq_terms],
+                            rcond=settings.rcond_for(eq), rank=settings.rank_for(eq), ridge=settings.ridge,
+                            solver=settings.solver, primed_factors=pf, fixed=tuple(fx))
+        if np.any(sw != 1.0) and len(ef.values):   # report the residual in N (N m), not weighted
+            res_u = b - A @ np.asarray(ef.values)
+            ef = replace(ef, residual_rms=float(np.sqrt(np.mean(res_u ** 2))))
+        m = ship.mass.m
+        for n_, v_ in zip(ef.names, ef.values):
+            if parse_term(n_).acceleration is not None and n_[1:] in ("udot", "vdot") and abs(abs(v_) / m - 1) < 0.02:
+                extra_warn.append(f"{n_} = {v_:.4g} kg is within 2 % of +-m: suspicious (homogeneous equation?)")
+        if extra_warn:
+            ef = replace(ef, warnings=ef.warnings + tuple(extra_warn))
+        eqs.append(ef)
+        for n, v in zip(ef.names, ef.values):
+            coeffs[n] = v
+        for n, v in fx:
+            coeffs[n] = v
+    names = tuple(n for n in list(terms.names) + list(fixed_terms) if n in coeffs)
+    names = tuple(dict.fromkeys(names))
+    for n in names:
+        primed[n] = coeffs[n] * nondimensional_factor(parse_term(n), rho, L, d, U)
+    prov = (("tracks", tuple(t.name for t in tracks) if tracks else data.attrs.get("tracks", ())),
+            ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship, tracks)))),
+            ("filter", settings.filter), ("solver", settings.solver), ("rcond", settings.rcond),
+            ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge), ("xg", settings.xg),
+            ("known", settings.known), ("trim_edges", settings.trim_edges), ("ship", ship.name),
+            ("rows", int(len(data))),
+            ("weights", tuple(weights) if weights is not None else None),
+            ("fixed", tuple(sorted(fixed.items()))))
+    return FitResult(ship=ship.name, set_name=terms.name, names=names,
+                     coefficients=tuple((n, coeffs[n]) for n in names),
+                     nondimensional=tuple((n, primed[n]) for n in names),
+                     equations=tuple(eqs), settings=settings, provenance=prov, xg=settings.xg)
+
+
+# ----------------------------------------------------------------------------- reference values
+
+def mmg_equivalent(ship: Ship) -> dict[str, float]:
+    """Primed coefficients of the polynomial terms that the MMG model of the ship implies.
+
+    At small drift u ~ U, so Yuv' ~ Y'v etc.; the added-mass terms of the MMG equations that the
+    regression moves to the hull side give Xvr' = X'vr + m'_y and Yur' = Y'r - m'_x (DESIGN §6),
+    Xudot' = -m'_x, Yvdot' = -m'_y, Nrdot' = -J'_z, Xuu' = -R0', Xvv' = X'vv - R0' (from U^2 = u^2 + v^2).
+    These are first-order equivalents for comparison tables, not exact identities.
+    """
+    h = ship.hull
+    if h is None:
+        return {}
+    q = ship.half_rho_L2_d
+    mx, my, Jz = ship.mass.m_x / q, ship.mass.m_y / q, ship.mass.J_z / (q * ship.L ** 2)
+    ref = {"Xudot": -mx, "Xuu": -h.R0, "Xvv": h.X_vv - h.R0, "Xvr": h.X_vr + my, "Xrr": h.X_rr,
+           "Yvdot": -my, "Yuv": h.Y_v, "Yv": h.Y_v, "Yur": h.Y_r - mx, "Yr": h.Y_r - mx,
+           "Yvvv": h.Y_vvv, "Yvvr": h.Y_vvr, "Yrrv": h.Y_vrr, "Yrrr": h.Y_rrr,
+           "Nrdot": -Jz, "Nuv": h.N_v, "Nv": h.N_v, "Nur": h.N_r, "Nr": h.N_r,
+           "Nvvv": h.N_vvv, "Nvvr": h.N_vvr, "Nrrv": h.N_vrr, "Nrrr": h.N_rrr}
+    return ref
+
+
+def reference_primed(ship: Ship, names: Iterable[str]) -> dict[str, float | None]:
+    """Reference primed value per name (by product, so Xrvu == Xvur), None where the MMG has none."""
+    ref = {parse_term(k).key: v for k, v in mmg_equivalent(ship).items()}
+    return {n: ref.get(parse_term(n).key) for n in names}
