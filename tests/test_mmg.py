@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from shipid.engine.sim.mmg import ARRAY, MMGModel, trim_rps
+from shipid.engine.sim import MMGModel, trim_rps
 from shipid.engine.ship import load_ship
 
 
@@ -83,7 +83,7 @@ def test_scalar_and_array_paths_agree(ship):
     rng = np.random.default_rng(1)
     u, v, r = rng.uniform(2, 8, 50), rng.uniform(-1, 1, 50), rng.uniform(-0.02, 0.02, 50)
     d, n = rng.uniform(-0.6, 0.6, 50), rng.uniform(0.5, 2, 50)
-    arr = m.accelerations(u, v, r, d, n, ARRAY)
+    arr = m.accelerations(u, v, r, d, n)
     for i in range(0, 50, 7):
         np.testing.assert_allclose([a[i] for a in arr], m.accelerations(u[i], v[i], r[i], d[i], n[i]), rtol=1e-12)
 

@@ -1,7 +1,10 @@
-"""Simulation: MMG forces, fitted models, the integrator and the manoeuvre controllers."""
-from .mmg import MMGModel, trim_rps
-from .model import FittedModel, predict, replay_schedule
+"""Simulation: one implementation of the forces and the manoeuvre logic (`kernel`, compiled by numba
+when present), ship parameters packed by name (`params`), the force models (`models`: MMG
+reference, fitted set), manoeuvres and the simulated track (`simulate`), predictions (`predict`)."""
+from .models import COMPONENTS, FittedModel, HarmonicForce, MMGModel, trim_rps
+from .predict import predict, replay_schedule
 from .simulate import Acceleration, Schedule, SimResult, TurningCircle, ZigZag, default_dt, model_columns, simulate
 
-__all__ = ["MMGModel", "trim_rps", "FittedModel", "predict", "replay_schedule", "Acceleration", "Schedule",
-           "SimResult", "TurningCircle", "ZigZag", "default_dt", "model_columns", "simulate"]
+__all__ = ["MMGModel", "FittedModel", "HarmonicForce", "COMPONENTS", "trim_rps", "predict", "replay_schedule",
+           "Acceleration", "Schedule", "SimResult", "TurningCircle", "ZigZag", "default_dt", "model_columns",
+           "simulate"]

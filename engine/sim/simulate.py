@@ -1,12 +1,11 @@
-"""Fixed-step integrators (RK4, explicit Euler) and manoeuvre controllers (IMO manoeuvres, schedules).
+"""Simulating a manoeuvre: the IMO manoeuvres and schedules as controller settings for the kernel's
+fixed-step integrator (RK4, explicit Euler; engine/sim/kernel.py), and the simulated track.
 
-A *model* is anything with
-    accelerations(u, v, r, delta, n, ops) -> (udot, vdot, rdot)   (floats, or arrays with ops=ARRAY)
-    components(u, v, r, delta, n) -> dict of force-component arrays
-(`mmg.MMGModel`, `model.FittedModel`).  The rudder is a state moving at the steering-gear rate
-towards its command; within a step it follows the exact rate-limited ramp.  Zig-zag rudder
-reversals are located inside the step (cubic Hermite interpolation of the heading) so the result
-converges with the integrator's order instead of being limited by the step size.
+A *model* is an `MMGModel` (the ship file's reference) or a `FittedModel` (a coefficient set).
+The rudder is a state moving at the steering-gear rate towards its command; within a step it
+follows the exact rate-limited ramp.  Zig-zag rudder reversals are located inside the step (cubic
+Hermite interpolation of the heading) so the result converges with the integrator's order instead
+of being limited by the step size (docs/manoeuvres.md).
 """
 from __future__ import annotations
 
@@ -20,7 +19,8 @@ from .. import columns as C
 from ..errors import InputError
 from ..ship import Ship
 from ..track import Track, TrackMeta
-from .mmg import ARRAY, MATH, MMGModel, trim_rps
+from . import kernel as K
+from .models import FittedModel, MMGModel, trim_rps
 
 
 # ------------------------------------------------------------------------------ manoeuvres
@@ -77,59 +77,6 @@ class SimResult:
 
 # ------------------------------------------------------------------------------ integration
 
-def _ramp(d0: float, cmd: float, rate: float, tau: float) -> float:
-    step = rate * tau
-    diff = cmd - d0
-    return cmd if abs(diff) <= step else d0 + math.copysign(step, diff)
-
-
-def _deriv(model, t, s, delta, n):
-    x, y, psi, u, v, r = s
-    ud, vd, rd = model.accelerations(u, v, r, delta, n, MATH, t)
-    c, sn = math.cos(psi), math.sin(psi)
-    return (u * c - v * sn, u * sn + v * c, r, ud, vd, rd)
-
-
-def _step(model, method, t, s, dt, dfun, n):
-    """One step of length dt from time t; dfun(tau) is the rudder angle at t + tau, tau in [0, dt]."""
-    if method == "euler":
-        k1 = _deriv(model, t, s, dfun(0.0), n)
-        return tuple(a + dt * b for a, b in zip(s, k1))
-    h2 = 0.5 * dt
-    k1 = _deriv(model, t, s, dfun(0.0), n)
-    k2 = _deriv(model, t + h2, tuple(a + h2 * b for a, b in zip(s, k1)), dfun(h2), n)
-    k3 = _deriv(model, t + h2, tuple(a + h2 * b for a, b in zip(s, k2)), dfun(h2), n)
-    k4 = _deriv(model, t + dt, tuple(a + dt * b for a, b in zip(s, k3)), dfun(dt), n)
-    return tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4))
-
-
-def _hermite_root(g0, g1, dg0, dg1, dt):
-    """Root in [0, dt] of the cubic Hermite interpolant of g (values and slopes at both ends)."""
-    lo, hi = 0.0, dt
-    for _ in range(60):  # bisection: robust, and cheap since it runs once per reversal
-        tau = 0.5 * (lo + hi)
-        s = tau / dt
-        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-        g = h00 * g0 + h10 * dt * dg0 + h01 * g1 + h11 * dt * dg1
-        if (g < 0) == (g0 < 0):
-            lo = tau
-        else:
-            hi = tau
-    return 0.5 * (lo + hi)
-
-
-def _diverged(s, U_ref) -> int:
-    """0 if the state is plausible; 1 non-finite, 2 speed > 3 U_ref, 3 |v| > 1.5 U_ref (as fastsim)."""
-    x, y, psi, u, v, r = s
-    if not all(math.isfinite(a) for a in s):
-        return 1
-    if math.hypot(u, v) > 3.0 * U_ref:
-        return 2
-    if abs(v) > 1.5 * U_ref:
-        return 3
-    return 0
-
-
 def _divergence_reason(code: int, t_stop: float, dt: float, last, U_ref: float) -> str:
     """Message for a stopped run: the limit crossed and the last plausible state (the blown-up value
     itself, often 1e50 after one step of an unstable set, tells the user nothing)."""
@@ -164,89 +111,20 @@ class _LoopSpec:
     method: str
 
 
-def _loop_python(model, sp: _LoopSpec):
-    """The integration loop in Python (any model object); engine/fastsim.py is its compiled twin."""
-    state, delta, n_now = sp.state0, sp.delta0, sp.rps
-    sign, delta_cmd, rate, dt, t0_s = sp.sign, sp.delta_cmd, sp.rate, sp.dt, sp.t0_s
-    psi0 = state[2]
-    rows, deltas, ns, revs = [state], [delta], [n_now], []
-    reason, t_stop = "", None
-    for k in range(sp.n_steps):
-        t = k * dt
-        if sp.t_sched is not None:
-            n_now = float(np.interp(t0_s + t, sp.t_sched, sp.n_sched))
-            if sp.rate_limited:
-                cmd = float(np.interp(t0_s + t + dt, sp.t_sched, sp.d_sched))
-                dfun = lambda tau, d0=delta, c=cmd: _ramp(d0, c, rate, tau)
-            else:
-                dfun = lambda tau, tt=t: float(np.interp(t0_s + tt + tau, sp.t_sched, sp.d_sched))
-        else:
-            dfun = lambda tau, d0=delta, c=delta_cmd: _ramp(d0, c, rate, tau)
-        new = _step(model, sp.method, t0_s + t, state, dt, dfun, n_now)
-        new_delta = dfun(dt)
-        if sp.switch is not None:
-            g0 = sign * (state[2] - psi0) - sp.switch
-            g1 = sign * (new[2] - psi0) - sp.switch
-            if g0 < 0 <= g1:
-                # reversal inside this step: integrate to the crossing, reverse the command, go on
-                tau = _hermite_root(g0, g1, sign * state[5], sign * new[5], dt)
-                mid = _step(model, sp.method, t0_s + t, state, tau, dfun, n_now) if tau > 0 else state
-                d_mid = dfun(tau)
-                sign = -sign
-                delta_cmd = sign * sp.amp
-                dfun2 = lambda s_, d0=d_mid, c=delta_cmd: _ramp(d0, c, rate, s_)
-                new = _step(model, sp.method, t0_s + t + tau, mid, dt - tau, dfun2, n_now) if dt - tau > 0 else mid
-                new_delta = dfun2(dt - tau)
-                revs.append(t + tau)
-        code = _diverged(new, sp.U_ref)
-        if code:
-            t_stop = t0_s + t + dt
-            reason = _divergence_reason(code, t_stop, dt, state, sp.U_ref)
-            break
-        state, delta = new, new_delta
-        rows.append(state)
-        deltas.append(delta)
-        ns.append(n_now)
-        if sp.stop_heading is not None and abs(state[2] - psi0) >= sp.stop_heading:
-            break
-        if sp.max_rev and len(revs) >= sp.max_rev:
-            break
-    return np.asarray(rows), np.asarray(deltas), np.asarray(ns), revs, reason, t_stop
+def _kernel_model(model):
+    if not isinstance(model, (MMGModel, FittedModel)):
+        raise InputError(f"cannot simulate a {type(model).__name__}: give an MMGModel or a FittedModel")
+    return model.kernel_model()
 
 
-def _fast_model(model):
-    """Parameter arrays of `model` for the compiled loop, or None (run the Python loop)."""
-    from . import fastsim
-    from .model import FittedModel
-
-    if not fastsim.AVAILABLE:
-        return None
-    if type(model) is MMGModel:
-        P = fastsim.pack_ship(model.ship)
-        if model.ship.hull is None:
-            return None
-        z = np.zeros(0)
-        return (0, P, z, np.zeros(0, np.int64), np.zeros((0, 1), np.int64), np.eye(3), False,
-                np.zeros(9))
-    if type(model) is FittedModel and model.external is None:
-        P = fastsim.pack_ship(model.ship)
-        pc, peq, pf = model.term_arrays()
-        ext = np.zeros(9)
-        ext[8] = model.x_G
-        return (1, P, pc, peq, pf, np.array(model.minv), bool(model.propeller_rudder), ext)
-    return None
-
-
-def _loop_fast(arrays, sp: _LoopSpec):
-    from . import fastsim
-
-    kind, P, pc, peq, pf, minv, pr, ext = arrays
+def _integrate(model, sp: _LoopSpec):
+    """Run the kernel's integration loop (engine/sim/kernel.py `run`) for one manoeuvre."""
     z = np.zeros(2)
     ts = sp.t_sched if sp.t_sched is not None else z
     ds = sp.d_sched if sp.d_sched is not None else z
     nsch = sp.n_sched if sp.n_sched is not None else z
-    states, deltas, nvals, rows, rev, n_rev, code, value = fastsim.run(
-        kind, P, pc, peq, pf, minv, pr, ext, sp.method == "euler", np.array(sp.state0, float), float(sp.delta0),
+    states, deltas, nvals, rows, rev, n_rev, code, value = K.run(
+        _kernel_model(model), sp.method == "euler", np.array(sp.state0, float), float(sp.delta0),
         float(sp.delta_cmd), float(sp.rps), float(sp.sign), float(sp.amp),
         float(sp.switch) if sp.switch is not None else -1.0,
         float(sp.stop_heading) if sp.stop_heading is not None else -1.0, int(sp.max_rev), ts, ds, nsch,
@@ -254,8 +132,7 @@ def _loop_fast(arrays, sp: _LoopSpec):
         float(sp.t0_s), float(sp.U_ref))
     reason, t_stop = "", None
     if code:
-        t_stop = (rows - 1) * sp.dt + sp.dt
-        t_stop = sp.t0_s + t_stop
+        t_stop = sp.t0_s + rows * sp.dt
         reason = _divergence_reason(int(code), t_stop, sp.dt, tuple(states[rows - 1]), sp.U_ref)
     return states[:rows], deltas[:rows], nvals[:rows], [float(x) for x in rev[:n_rev]], reason, t_stop
 
@@ -373,11 +250,7 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
                      rate_limited=bool(getattr(manoeuvre, "rate_limited", False)), rate=rate, dt=dt,
                      n_steps=n_steps, t0_s=0.0 if t_sched is None else float(t_sched[0]),
                      U_ref=max(U0, u_init, math.hypot(state[3], state[4])), method=method)
-    arrays = _fast_model(model)
-    if arrays is not None:
-        arr, deltas, ns, revs, reason, t_stop = _loop_fast(arrays, spec)
-    else:
-        arr, deltas, ns, revs, reason, t_stop = _loop_python(model, spec)
+    arr, deltas, ns, revs, reason, t_stop = _integrate(model, spec)
     if revs:
         extra["reversal_times_s"] = list(revs)
     t0_s = spec.t0_s
@@ -414,10 +287,7 @@ def model_columns(track_cols, model) -> dict:
     """Accelerations and force components of `model` evaluated on a track's states (column arrays)."""
     u, v, r, d, n = (np.asarray(track_cols[c], float) for c in (C.U, C.V, C.R, C.DELTA, C.N_PROP))
     t = np.asarray(track_cols[C.T])
-    if hasattr(model, "evaluate"):
-        acc, comp = model.evaluate(u, v, r, d, n, t)
-    else:
-        acc, comp = model.accelerations(u, v, r, d, n, ARRAY, t), model.components(u, v, r, d, n)
+    acc, comp = model.evaluate(u, v, r, d, n, t)
     out = dict(zip((C.UDOT, C.VDOT, C.RDOT), acc))
     names = {"X_H": C.X_H, "X_P": C.X_P, "X_R": C.X_R, "Y_H": C.Y_H, "Y_R": C.Y_R, "N_H": C.N_H,
              "N_R": C.N_R, "thrust": C.THRUST}
