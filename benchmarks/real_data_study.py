@@ -388,7 +388,7 @@ def part_b():
           + " deg (target within 2 deg)")
     print("\n    measured: HSVA " + ", ".join(f"{k[2:]} {v[0]:.2f}/{v[1]:.2f}" for k, v in hsva_meas.items())
           + "; MARIN " + ", ".join(f"{k} {v['measured'][0]:.2f}/{v['measured'][1]:.2f}" for k, v in marin.items()))
-    print("    reference 35 deg turn (DESIGN §4, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical "
+    print("    reference 35 deg turn (docs/manoeuvres.md#reference-results, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical "
           "diameter 3.07-3.33 L")
 
 

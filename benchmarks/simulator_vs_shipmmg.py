@@ -357,7 +357,7 @@ def main(argv=None) -> int:
     print("\n" + "=" * 100)
     print("Physical results (the two models differ: shipmmg uses w_P = w_P0 exp(-4 beta_P^2) with "
           f"x_P' = {b.x_P}, beta and U from v - x_G r, its own L7 geometry (d 0.46, rho 1025); ours "
-          "DESIGN §4: YY2015 C1/C2 wake correction, x_P' = -0.48, Froude-scaled geometry, rho 1000) "
+          "docs/mmg_model.md: YY2015 C1/C2 wake correction, x_P' = -0.48, Froude-scaled geometry, rho 1000) "
           "-- not expected to agree exactly")
     print(f"ours at trimmed {ours[MANOEUVRES[0][0]]['rps']:.3f} rps; shipmmg at its case's {SM_NPS} "
           f"rps (the timed runs) and at {n_trim:.3f} rps (X = 0 straight ahead at u0 with its "

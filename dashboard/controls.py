@@ -93,7 +93,7 @@ class Controls:
                 hint="sign convention of an uploaded shipid CSV without sidecar: positive rudder turns to "
                      "starboard (shipid, MMG) or to port (converted on loading). SIMMAN .dat files are detected.")
             self.upload = gui.add_upload_button("Upload track (CSV or SIMMAN .dat)", mime_type=".csv,.dat,text/csv",
-                                                hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (DESIGN §3); "
+                                                hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (docs/conventions.md); "
                                                      "or an HSVA / MARIN SIMMAN 2008 file")
             self.upload.on_upload(self._safe(self._on_upload))
             gui.add_markdown("**Manoeuvre to predict**")

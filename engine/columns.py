@@ -2,7 +2,7 @@
 
 Inside the engine a track is a pandas DataFrame with these SI column names.  In CSV files angles
 are written in degrees (``psi_deg``, ``delta_deg``, ``r_degps``, ``rdot_degps2``); every other
-column is written as is.  Frames and signs: DESIGN §3 (x north, y east, psi clockwise from north,
+column is written as is.  Frames and signs: docs/conventions.md#earth-and-body-frames (x north, y east, psi clockwise from north,
 body x forward / y starboard, origin midship; positive rudder turns to starboard).
 """
 

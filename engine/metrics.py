@@ -2,10 +2,10 @@
 
 Works on a track DataFrame with the SI columns ``t_s, x_m, y_m, psi_rad, delta_rad``
 (engine/columns.py), simulated or measured and noisy.  Computation is SI; results carry their unit in
-the name (``_m``, ``_s``, ``_deg``, ``_L`` = in ship lengths).  Frames and signs: DESIGN §3 (x north,
+the name (``_m``, ``_s``, ``_deg``, ``_L`` = in ship lengths).  Frames and signs: docs/conventions.md#earth-and-body-frames (x north,
 y east, psi clockwise from north; positive rudder and positive heading change = to starboard).
 
-Definitions (DESIGN §5), shared by every figure below:
+Definitions (docs/manoeuvres.md#how-the-figures-are-measured), shared by every figure below:
 
 * **Rudder execute** (:func:`rudder_execute_time`).  ``thr = max(threshold_deg, 4 sigma_delta)``
   where ``sigma_delta`` is a robust (MAD) estimate of the rudder signal's sample noise.  The initial
@@ -63,8 +63,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import brentq
-from scipy.signal import medfilt
 
 from . import columns as C
 from .errors import InputError
@@ -122,11 +120,16 @@ def _stencil(n: int, i: int, width: int = 4) -> np.ndarray:
     return np.arange(lo, lo + width)
 
 
-def _local_poly(t, y, i):
-    """Local cubic through the 4 samples around bracket [i-1, i]; returns (f(tq), t_origin, scale)."""
+def _local_coef(t, y, i):
+    """Local cubic through the 4 samples around bracket [i-1, i]: (coefficients in s = (t - t0) / h, t0, h)."""
     idx = _stencil(len(t), i)
     t0, h = t[i - 1], t[i] - t[i - 1]
-    coef = np.polyfit((t[idx] - t0) / h, y[idx], len(idx) - 1)
+    return np.polyfit((t[idx] - t0) / h, y[idx], len(idx) - 1), t0, h
+
+
+def _local_poly(t, y, i):
+    """Local cubic through the 4 samples around bracket [i-1, i], as a function of time."""
+    coef, t0, h = _local_coef(t, y, i)
     return lambda tq: np.polyval(coef, (np.asarray(tq) - t0) / h)
 
 
@@ -145,11 +148,16 @@ def _crossing(t, h, target, i_start=0):
     i = int(idx[0]) + i_start
     if i == 0:
         return float(t[0])
-    f = _local_poly(t, h, i)
-    g0, g1 = float(f(t[i - 1])) - target, float(f(t[i])) - target
+    coef, t0, dt = _local_coef(t, h, i)
+    g0, g1 = float(np.polyval(coef, 0.0)) - target, float(np.polyval(coef, 1.0)) - target
     if g0 < 0.0 <= g1:
-        tol = 1e-10 * max(1.0, abs(t[i]))
-        return float(brentq(lambda tq: float(f(tq)) - target, t[i - 1], t[i], xtol=tol))
+        # the cubic's roots (numpy's companion-matrix eigenvalues); the one in the bracket s in [0, 1]
+        c = coef.copy()
+        c[-1] -= target
+        roots = np.roots(c)
+        real = roots[(np.abs(roots.imag) <= 1e-9) & (roots.real >= -1e-9) & (roots.real <= 1 + 1e-9)].real
+        if real.size:
+            return float(t0 + dt * min(max(float(real.min()), 0.0), 1.0))
     # numerically degenerate: linear interpolation between the bracketing samples
     return float(t[i - 1] + (t[i] - t[i - 1]) * (target - h[i - 1]) / (h[i] - h[i - 1]))
 
@@ -471,7 +479,8 @@ class _Rudder:
 
 
 def _rudder_plateaus(d, delta0) -> _Rudder:
-    dm = medfilt(d, 5) if len(d) >= 5 else d
+    # 5-sample running median against spikes (edges: the window shrinks, pandas' rolling median)
+    dm = pd.Series(d).rolling(5, center=True, min_periods=1).median().to_numpy() if len(d) >= 5 else d
     dev = dm - delta0
     A = float(np.max(np.abs(dev)))
     if A <= 0:
@@ -547,7 +556,7 @@ def zigzag_metrics(df, switch_deg: float | None = None, rudder_deg: float | None
     """Overshoot angles of a delta/psi zig-zag (definitions in the module docstring).
 
     ``switch_deg`` / ``rudder_deg`` default to values inferred from the track.  ``heading_ref``
-    selects the zero of the heading change: 'execute' (default, DESIGN §5), 'mean' (mean heading
+    selects the zero of the heading change: 'execute' (default, docs/manoeuvres.md#heading-reference), 'mean' (mean heading
     before execute) or 'initial' (first sample).
     """
     t, psi, d = _columns(df, (C.T, C.PSI, C.DELTA))
@@ -730,3 +739,59 @@ def track_metrics(track_or_df, L: float, speed: float | None = None) -> dict:
     out["imo"] = imo
     out["notes"] = notes + (list(init.notes) if init is not None else [])
     return out
+
+
+_UNIT_SUFFIXES = (("_deg", "deg"), ("_mps", "m/s"), ("_m", "m"), ("_s", "s"), ("_L", "L"))
+
+
+@dataclass(frozen=True, repr=False)
+class Metrics:
+    """The IMO figures of one track (what `track_metrics` returns), for notebooks and scripts:
+    ``m["tactical_diameter_L"]``, ``m.to_dict()`` (JSON-ready), ``m.to_frame()`` (one row per figure
+    with its unit), ``m.imo`` (criterion -> value, limit, pass)."""
+    figures: dict
+
+    def __getitem__(self, key):
+        return self.figures[key]
+
+    def get(self, key, default=None):
+        return self.figures.get(key, default)
+
+    @property
+    def imo(self) -> dict:
+        return self.figures.get("imo", {})
+
+    def to_dict(self) -> dict:
+        return dict(self.figures)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per figure (index: name): value, unit; list figures (overshoots) one row per item."""
+        rows = []
+        for k, v in self.figures.items():
+            if k in ("imo", "notes") or isinstance(v, (str, bool)) or v is None and not k.endswith(("_L", "_m", "_s")):
+                continue
+            unit = next((u for suf, u in _UNIT_SUFFIXES if k.endswith(suf)), "")
+            if isinstance(v, (list, tuple)):
+                rows += [{"name": f"{k}[{i}]", "value": x, "unit": unit} for i, x in enumerate(v)]
+            else:
+                rows.append({"name": k, "value": v, "unit": unit})
+        return pd.DataFrame(rows, columns=["name", "value", "unit"]).set_index("name")
+
+    def __repr__(self) -> str:
+        f = self.figures
+        kind = f.get("manoeuvre", "?")
+        if kind == "turning":
+            body = ", ".join(f"{n} {f[k]:.3f} L" for n, k in (("advance", "advance_L"), ("transfer", "transfer_L"),
+                                                             ("tactical diameter", "tactical_diameter_L"))
+                             if f.get(k) is not None)
+        elif kind == "zigzag":
+            body = f"{f.get('rudder_deg', 0):g}/{f.get('switch_deg', 0):g}, overshoots " + ", ".join(
+                f"{x:.2f}" for x in f.get("overshoot_deg", [])) + " deg"
+        else:
+            body = "; ".join(f.get("notes", []))
+        imo = self.imo
+        verdict = "" if not imo else ("; IMO pass" if all(c.get("pass") for c in imo.values()) else "; IMO FAIL")
+        return f"Metrics({kind}: {body}{verdict})"
+
+    def _repr_html_(self) -> str:
+        return f"<p>{self.__repr__()}</p>" + self.to_frame().to_html()

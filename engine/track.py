@@ -27,8 +27,10 @@ class TrackMeta:
         return dict(self.extra).get(key, default)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Track:
+    """A manoeuvre's time series: `data` (SI columns of engine/columns.py: t_s, x_m, y_m, psi_rad,
+    delta_rad, n_rps, ...; rudder positive to starboard) and `meta` (name, ship, scale, source)."""
     data: pd.DataFrame
     meta: TrackMeta
 
@@ -38,6 +40,17 @@ class Track:
 
     def __len__(self) -> int:
         return len(self.data)
+
+    def to_frame(self) -> pd.DataFrame:
+        """A copy of the data (SI units, angles in rad; the unit is in every column name)."""
+        return self.data.copy()
+
+    def __repr__(self) -> str:
+        t = self.data[C.T] if C.T in self.data else None
+        span = f", {t.iloc[0]:g}-{t.iloc[-1]:g} s" if t is not None and len(t) else ""
+        ship = f", ship '{self.meta.ship}'" if self.meta.ship else ""
+        scale = f", scale 1:{self.meta.scale:g}" if self.meta.scale != 1 else ""
+        return f"Track('{self.name}', {len(self.data)} rows{span}{ship}{scale})"
 
 
 _LENGTH = (C.X, C.Y)

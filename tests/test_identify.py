@@ -1,4 +1,4 @@
-"""Identification on MMG KVLCC2 tracks (thesis §8.1, DESIGN §7) and the solver's diagnostics.
+"""Identification on MMG KVLCC2 tracks (thesis §8.1, docs/verification.md) and the solver's diagnostics.
 
 The reference tracks are the shipped sample tracks (MMG model, RK4 0.5 s, written at 1 s); the
 fit sees only t, x, y, psi, rudder and rps and differentiates the positions itself (h = 1 s).
@@ -81,7 +81,7 @@ def test_turning_circle_only_set_is_ill_posed_and_unstable(ship, tracks):
 
 
 def test_merged_four_manoeuvre_fit_predicts_turn_and_zigzag(ship, merged):
-    """DESIGN §7 / thesis §8.3.2: the set from acceleration + 10/10 + 20/20 + 35 deg turn (all to
+    """docs/verification.md / thesis §8.3.2: the set from acceleration + 10/10 + 20/20 + 35 deg turn (all to
     starboard) predicts the 35 deg turning circle tactical diameter within 3 % and the 20/20 first
     overshoot within 1 deg of the MMG truth."""
     for e in merged.equations:

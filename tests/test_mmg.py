@@ -1,4 +1,4 @@
-"""MMG model (DESIGN §4) checked against independent evaluations of Yasukawa & Yoshimura (2015)."""
+"""MMG model (docs/mmg_model.md) checked against independent evaluations of Yasukawa & Yoshimura (2015)."""
 import math
 
 import numpy as np
@@ -90,7 +90,7 @@ def test_scalar_and_array_paths_agree(ship):
 
 def test_trim_rps_gives_zero_surge_force(ship):
     n = trim_rps(ship)
-    assert n == pytest.approx(1.75, abs=0.01)  # DESIGN §4: about 1.75 rps
+    assert n == pytest.approx(1.75, abs=0.01)  # docs/mmg_model.md#trim-rps: about 1.75 rps
     ud, vd, rd = MMGModel(ship).accelerations(ship.approach_speed, 0.0, 0.0, 0.0, n)
     assert abs(ud) < 1e-12 and vd == 0 and rd == 0
 

@@ -56,3 +56,16 @@ def test_missing_and_unknown_fields():
 def test_unknown_ship():
     with pytest.raises(InputError, match="unknown ship 'nope'"):
         load_ship("nope")
+
+
+def test_derived_ship_file_takes_its_approach_speed(tmp_path):
+    """A ship file built on a preset (`base`) may give its own approach speed (m/s at its scale);
+    without it the base speed is Froude-scaled: U_model = U_full / sqrt(lambda)."""
+    from shipid.engine.ship import load_ship
+
+    full = load_ship("kvlcc2")
+    f = tmp_path / "slow_l7.toml"
+    f.write_text('name = "slow_l7"\nbase = "kvlcc2"\nscale = 45.714\nrho = 1000.0\napproach_speed = 0.9\n')
+    assert load_ship(str(f)).approach_speed == 0.9
+    f.write_text('name = "l7"\nbase = "kvlcc2"\nscale = 45.714\nrho = 1000.0\n')
+    assert load_ship(str(f)).approach_speed == pytest.approx(full.approach_speed / 45.714 ** 0.5, rel=1e-12)

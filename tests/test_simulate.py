@@ -22,7 +22,7 @@ def ship():
 
 @pytest.mark.parametrize("side", ["starboard", "port"])
 def test_turning_circle_35_in_free_running_band(ship, side):
-    """SIMMAN 2008 free-running tests: advance 3.02-3.10 L, tactical diameter 3.07-3.33 L (DESIGN §4);
+    """SIMMAN 2008 free-running tests: advance 3.02-3.10 L, tactical diameter 3.07-3.33 L (docs/manoeuvres.md#reference-results);
     the issue's band for the MMG model is advance 2.95-3.20 L and tactical diameter 3.0-3.4 L."""
     m = track_metrics(simulate(ship, TurningCircle(35, side)).track, ship.L)
     assert m["side"] == side

@@ -302,7 +302,7 @@ def _random_state(rng, n=7):
 
 
 def _primed_product(name, kin, L_, U_):
-    """Π(primed factors), with the primes computed here from the DESIGN §3 rule (not the module)."""
+    """Π(primed factors), with the primes computed here from the docs/conventions.md#non-dimensional-values rule (not the module)."""
     scale = {"u": U_, "v": U_, "r": U_ / L_,
              "udot": U_ ** 2 / L_, "vdot": U_ ** 2 / L_, "rdot": U_ ** 2 / L_ ** 2}
     col = {"u": C.U, "v": C.V, "r": C.R, "udot": C.UDOT, "vdot": C.VDOT, "rdot": C.RDOT}
@@ -495,7 +495,7 @@ def test_mmg_correspondence():
     """MMG hull terms are written in primed variables at the actual speed; with u = U (v ≪ U) the
     polynomial terms with the extra u factors give the same force and the same primed value."""
     q = 0.5 * RHO * L * D
-    # MMG primed values, KVLCC2 (DESIGN §4)
+    # MMG primed values, KVLCC2 (docs/mmg_model.md#kvlcc2-parameters)
     mmg = {("Y", "v"): -0.315, ("Y", "r"): 0.083, ("N", "v"): -0.137, ("N", "r"): -0.049,
            ("Y", "vvv"): -1.607, ("Y", "vvr"): 0.379, ("Y", "rrr"): 0.008,
            ("X", "vv"): -0.040, ("X", "vr"): 0.002, ("X", "rr"): 0.011}

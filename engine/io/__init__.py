@@ -2,7 +2,7 @@
 `simman_marin`, `mapped`), directories (`manifest`), coefficient sets (`coeffile`), one
 error-location helper (`location`) and one encoding policy (`text`).
 
-Every loader returns a :class:`~shipid.engine.track.Track` in the engine's conventions (DESIGN §3): SI
+Every loader returns a :class:`~shipid.engine.track.Track` in the engine's conventions (docs/measured_data.md#loader-contract): SI
 columns of ``engine/columns.py``, x north, y east, psi clockwise from north, **rudder positive to
 starboard** (sources with the opposite sign are negated here and ``meta.rudder_sign`` records the
 source's convention), on a **uniform time base**.  Bad input raises :class:`InputError` naming the

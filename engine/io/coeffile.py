@@ -15,6 +15,7 @@ from dataclasses import asdict, fields
 from pathlib import Path
 
 from ..errors import InputError
+from .output import write_text
 from ..regression.fit import FitResult
 from ..regression.settings import FitSettings
 from ..regression.solve import EquationFit, Unresolved
@@ -141,11 +142,13 @@ def from_dict(doc: dict, where: str = "coefficients") -> FitResult:
 
 
 def save_fit(result: FitResult, path, overwrite: bool = False) -> Path:
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise InputError(f"{path}: file exists (use overwrite / --force to replace it)")
-    path.write_text(to_json(result) + "\n", encoding="utf-8")
-    return path
+    """Write the coefficient set as JSON (atomically; an existing file only with overwrite)."""
+    return write_text(path, to_json(result) + "\n", overwrite=overwrite, flag="overwrite / --force")
+
+
+def save_csv(result: FitResult, path, overwrite: bool = False) -> Path:
+    """Write the coefficient table (`to_csv`) atomically."""
+    return write_text(path, to_csv(result), overwrite=overwrite, flag="overwrite / --force")
 
 
 def load_fit(path) -> FitResult:

@@ -7,6 +7,7 @@ from pathlib import Path
 from .. import columns as C
 from ..track import Track
 from .location import fail as _fail
+from .output import write_text
 from .shipid_csv import _json_default, _load_json, _meta_to_json, read_track
 
 MANIFEST_SCHEMA = "shipid.manifest/1"
@@ -102,6 +103,4 @@ def write_manifest(directory, tracks, description: str, overwrite: bool = False)
     text = json.dumps({"schema": MANIFEST_SCHEMA, "description": str(description), "tracks": entries},
                       indent=2, ensure_ascii=False, default=_json_default, allow_nan=False) + "\n"
     directory.mkdir(parents=True, exist_ok=True)
-    with open(mpath, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
-    return mpath
+    return write_text(mpath, text, overwrite=overwrite)

@@ -18,6 +18,7 @@ from .. import columns as C
 from ..errors import InputError
 from ..track import Track, TrackMeta
 from .location import fail as _loc_fail
+from .output import write_text
 from .text import check_ascii, read_file_bytes, read_text
 
 TRACK_SCHEMA = "shipid.track/1"
@@ -216,10 +217,10 @@ def write_track(track: Track, path, overwrite: bool = False) -> Path:
     lines = [",".join(file_cols)]
     lines.extend(",".join(row) for row in zip(*cells))
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        f.write("\n".join(lines) + "\n")
-    with open(side, "w", encoding="utf-8", newline="") as f:
-        f.write(meta_text)
+    # each file atomically; the sidecar first: a CSV never exists without its metadata (the rudder
+    # sign convention lives there)
+    write_text(side, meta_text, overwrite=overwrite)
+    write_text(path, "\n".join(lines) + "\n", overwrite=overwrite)
     return path
 
 

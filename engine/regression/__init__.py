@@ -6,10 +6,10 @@ from .decompose import contribution_rms, decompose
 from .fit import FitResult, fit, mmg_equivalent, nondim_scales, reference_primed
 from .settings import KNOWN_MODES, FitSettings, parse_rank
 from .solve import EquationFit, Unresolved, solve_equation
-from .terms import Term, TermSet, nondimensional_factor, parse_term, preset, preset_names, regressor
+from .terms import Term, TermSet, nondimensional_factor, parse_term, preset, preset_names, regressor, term_set
 
 __all__ = ["KX", "KY", "KN", "TRACK_COL", "default_h", "known_forces", "regression_data", "rigid_body_side",
            "decompose", "contribution_rms", "FitResult", "fit", "mmg_equivalent", "nondim_scales",
            "reference_primed", "KNOWN_MODES", "FitSettings", "parse_rank", "EquationFit", "Unresolved",
            "solve_equation", "Term", "TermSet", "nondimensional_factor", "parse_term", "preset", "preset_names",
-           "regressor"]
+           "regressor", "term_set"]

@@ -1,5 +1,5 @@
 """Regression data: the tracks differentiated (each on its own), the known forces, the rigid-body
-side of the equations of motion (thesis eqs. 6.1-6.3 with the x_G terms of DESIGN §6)."""
+side of the equations of motion (thesis eqs. 6.1-6.3 with the x_G terms; docs/identification.md#regression-equations)."""
 from __future__ import annotations
 
 import math

@@ -1,6 +1,6 @@
 """Identification (the fit): tracks -> regression matrices -> coefficients with SVD diagnostics (thesis ch. 6).
 
-Per equation (thesis eqs. 6.1-6.8, with the rigid-body terms about midship of DESIGN §6):
+Per equation (thesis eqs. 6.1-6.8, with the rigid-body terms about midship, docs/identification.md#regression-equations):
 
     sum X_i phi_i + X_P + X_R = m (udot - v r - x_G r^2)
     sum Y_i phi_i + Y_R       = m (vdot + u r + x_G rdot)
@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..ship import Ship
+from ..ship import Ship, check_ship_for_tracks
 from ..track import Track
 from .data import KN, KX, KY, default_h, regression_data, rigid_body_side
 from .settings import FitSettings
@@ -32,8 +32,13 @@ from .solve import EquationFit, solve_equation
 from .terms import TermSet, nondimensional_factor, parse_term, regressor
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class FitResult:
+    """A fitted coefficient set with its diagnostics (what a coefficient file holds).
+
+    ``to_frame()`` gives the coefficient table, ``summary()`` the text the CLI prints; in a
+    notebook the set shows itself as that table.
+    """
     ship: str
     set_name: str
     names: tuple                         # all fitted + fixed coefficient names, in set order
@@ -61,6 +66,51 @@ class FitResult:
                 return e.std_errors[e.names.index(name)]
         return None
 
+    def to_frame(self) -> pd.DataFrame:
+        """One row per coefficient (index: name): equation, SI value, unit, primed value, standard
+        error (SI; NaN for a fixed coefficient), fixed (bool)."""
+        from .terms import si_unit
+
+        nd = dict(self.nondimensional)
+        fixed = {n for e in self.equations for n, _ in e.fixed}
+        rows = []
+        for name, val in self.coefficients:
+            se = self.std_error(name)
+            rows.append({"name": name, "equation": parse_term(name).equation, "value_SI": val, "unit": si_unit(name),
+                         "primed": nd[name], "std_error_SI": math.nan if se is None else se, "fixed": name in fixed})
+        return pd.DataFrame(rows).set_index("name")
+
+    def summary(self) -> str:
+        """Readable fit summary: coefficients with primed values, condition numbers, unresolved words."""
+        from .terms import si_unit
+
+        prov = dict(self.provenance)
+        lines = [f"coefficient set '{self.set_name}' for ship '{self.ship}' ({prov.get('rows')} rows, "
+                 f"h = {prov.get('h_s'):g} s, x_G terms {'on' if self.xg else 'off'})"]
+        nd = dict(self.nondimensional)
+        for e in self.equations:
+            r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
+            lines.append(f"\n{e.equation}: rank {e.rank}/{len(e.names)}, condition number {e.condition_number:.3g} "
+                         f"(unscaled {e.condition_number_unscaled:.3g}), residual RMS {e.residual_rms:.4g}, R2 {r2}")
+            for n, v, se in zip(e.names, e.values, e.std_errors):
+                lines.append(f"  {n:<8} {v:>14.6g} {si_unit(n):<10} primed {nd[n]:>12.6f}  +- {se:.3g}")
+            for n, v in e.fixed:
+                lines.append(f"  {n:<8} {v:>14.6g} {si_unit(n):<10} primed {nd[n]:>12.6f}  (fixed)")
+            for u in e.unresolved:
+                lines.append(f"  unresolved (s = {u.singular_value:.2e}): {u.words}")
+            for w in e.warnings:
+                lines.append(f"  warning: {w}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        eqs = ", ".join(f"{e.equation}: rank {e.rank}/{len(e.names)}" for e in self.equations)
+        n_unres = sum(len(e.unresolved) for e in self.equations)
+        return (f"FitResult(set '{self.set_name}', ship '{self.ship}', {len(self.coefficients)} coefficients, "
+                f"{dict(self.provenance).get('rows')} rows; {eqs}; {n_unres} unresolved direction(s))")
+
+    def _repr_html_(self) -> str:
+        return f"<p>{self.__repr__()}</p>" + self.to_frame().to_html(float_format=lambda x: f"{x:.6g}")
+
 
 def nondim_scales(ship: Ship) -> tuple[float, float, float, float]:
     p = ship.particulars
@@ -77,6 +127,8 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
     it per track selection and h/filter).
     """
     settings = settings.validated()
+    if tracks:
+        check_ship_for_tracks(ship, tracks)
     if len(terms) == 0:
         raise InputError("the coefficient set is empty: switch on at least one coefficient")
     if data is None:
@@ -162,7 +214,7 @@ def mmg_equivalent(ship: Ship) -> dict[str, float]:
     """Primed coefficients of the polynomial terms that the MMG model of the ship implies.
 
     At small drift u ~ U, so Yuv' ~ Y'v etc.; the added-mass terms of the MMG equations that the
-    regression moves to the hull side give Xvr' = X'vr + m'_y and Yur' = Y'r - m'_x (DESIGN §6),
+    regression moves to the hull side give Xvr' = X'vr + m'_y and Yur' = Y'r - m'_x (docs/identification.md#absorbed-added-mass-terms),
     Xudot' = -m'_x, Yvdot' = -m'_y, Nrdot' = -J'_z, Xuu' = -R0', Xvv' = X'vv - R0' (from U^2 = u^2 + v^2).
     These are first-order equivalents for comparison tables, not exact identities.
     """

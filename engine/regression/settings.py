@@ -1,4 +1,5 @@
-"""The numerical settings of a fit (`FitSettings`)."""
+"""The numerical settings of a fit (`FitSettings`): each field declared once, with its help,
+choices and command-line spelling (engine/options.py); the CLI and the dashboard are built from it."""
 from __future__ import annotations
 
 import math
@@ -6,69 +7,27 @@ from dataclasses import dataclass
 
 from ..errors import InputError
 from ..kinematics import parse_filter
+from ..options import check_choice, option, option_of, parse_int, parse_number
 
-KNOWN_MODES = ("auto", "model", "thrust", "columns")
+EQUATIONS = ("X", "Y", "N")
 
 
-@dataclass(frozen=True)
-class FitSettings:
-    """Numerical settings of a fit.
+def _parse_h(text: str) -> dict:
+    return {"h": parse_number(text, "--h (differentiation step, s)", positive=True)}
 
-    h: differentiation step in s (None: 1 s at full scale, Froude-scaled: 1/sqrt(scale) s);
-    filter: 'none' | 'ma:N' | 'savgol:N,P' (applied to x, y, psi on the h-grid before Richardson
-    differentiation) | 'rts' (Kalman/RTS smoother of the kinematic states, engine/smoothing.py:
-    for measured, noisy tracks);
-    rcond: relative singular-value threshold (of the column-scaled matrix); rcond_eq: per equation;
-    rank: optional {'X': n, 'Y': n, 'N': n} chosen rank per equation (overrides rcond);
-    ridge: Tikhonov factor k on the column-scaled matrix (dimensionless, compare with s_i^2);
-    solver: 'svd' or 'lstsq' (numpy least squares, as a cross-check; no truncation);
-    xg: include the x_G rigid-body terms (origin midship) or take x_G = 0;
-    known: where the known forces come from: 'model' (propeller/rudder models of the ship file on
-    the measured kinematics), 'thrust' (measured thrust_N for X_P, rudder from the model),
-    'columns' (X_N, Y_N, N_Nm columns of the track), 'auto' (columns if present, else model);
-    trim_edges: drop this many rows at each end of every track: the first/last two rows come from
-    the one-sided formulas 6.29/6.30 whose truncation error is ~1e4 x the interior one on turning
-    tracks (tests/test_verification_thesis.py); the thesis keeps them (default 0).
-    """
-    h: float | None = None
-    filter: str = "none"
-    rcond: float = 1e-9
-    rank: tuple = ()          # (("X", 5), ("Y", 10)) -- hashable form of a dict
-    rcond_eq: tuple = ()      # (("Y", 1e-6),) per-equation thresholds overriding rcond
-    ridge: float = 0.0
-    solver: str = "svd"
-    xg: bool = True
-    known: str = "auto"
-    trim_edges: int = 0       # rows dropped at each end of each track (the one-sided eqs. 6.29/6.30 rows)
 
-    def rank_for(self, eq: str) -> int | None:
-        return dict(self.rank).get(eq)
-
-    def rcond_for(self, eq: str) -> float:
-        return dict(self.rcond_eq).get(eq, self.rcond)
-
-    def validated(self) -> "FitSettings":
-        if self.h is not None and not (math.isfinite(self.h) and self.h > 0):
-            raise InputError(f"h (differentiation step) must be > 0 s, got {self.h}")
-        if self.filter != "rts":
-            parse_filter(self.filter)
-        if not (math.isfinite(self.rcond) and 0 <= self.rcond < 1):
-            raise InputError(f"rcond must lie in [0, 1), got {self.rcond}")
-        if not (math.isfinite(self.ridge) and self.ridge >= 0):
-            raise InputError(f"ridge factor k must be >= 0, got {self.ridge}")
-        if self.solver not in ("svd", "lstsq"):
-            raise InputError(f"solver must be 'svd' or 'lstsq', got {self.solver!r}")
-        if self.known not in KNOWN_MODES:
-            raise InputError(f"known must be one of {', '.join(KNOWN_MODES)}, got {self.known!r}")
-        if not isinstance(self.trim_edges, int) or self.trim_edges < 0:
-            raise InputError(f"trim_edges must be a whole number >= 0, got {self.trim_edges!r}")
-        for eq, r in self.rcond_eq:
-            if eq not in ("X", "Y", "N") or not (isinstance(r, (int, float)) and math.isfinite(r) and 0 <= r < 1):
-                raise InputError(f"rcond per equation must be given as X=r,Y=r,N=r with 0 <= r < 1, got {eq}={r}")
-        for eq, n in self.rank:
-            if eq not in ("X", "Y", "N") or not isinstance(n, int) or n < 0:
-                raise InputError(f"rank must be given as X=n,Y=n,N=n with n >= 0, got {eq}={n}")
-        return self
+def parse_rcond(text: str) -> dict:
+    """'1e-6' -> rcond; 'X=1e-9,Y=1e-6' -> per-equation thresholds (rcond_eq)."""
+    if "=" not in text:
+        return {"rcond": parse_number(text, "--rcond")}
+    out = []
+    for part in text.split(","):
+        eq, _, val = part.partition("=")
+        eq = eq.strip()
+        if eq not in EQUATIONS:
+            raise InputError(f"--rcond '{text}': expected X=r,Y=r,N=r, got '{part}'")
+        out.append((eq, parse_number(val, f"--rcond {eq}")))
+    return {"rcond_eq": tuple(out)}
 
 
 def parse_rank(spec: str | None) -> tuple:
@@ -79,11 +38,83 @@ def parse_rank(spec: str | None) -> tuple:
     for part in spec.split(","):
         eq, _, n = part.partition("=")
         eq = eq.strip()
-        try:
-            val = int(n)
-        except ValueError:
-            raise InputError(f"rank '{spec}': expected X=n,Y=n,N=n, got '{part}'") from None
-        if eq not in ("X", "Y", "N") or val < 0:
+        if eq not in EQUATIONS:
             raise InputError(f"rank '{spec}': expected X=n,Y=n,N=n with n >= 0, got '{part}'")
-        out.append((eq, val))
+        out.append((eq, parse_int(n, f"rank '{spec}' ({eq})")))
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Numerical settings of a fit (thesis ch. 6; docs/identification.md).  Every field's help,
+    choices and command-line flag are declared with it (`option`)."""
+    h: float | None = option(
+        None, cli="--h", metavar="S", parse=_parse_h,
+        help="differentiation step in s (default 1 s at full scale, Froude-scaled to the ship's scale, "
+             "not finer than the tracks' sampling; on uniform tracks a multiple of the sampling interval)")
+    filter: str = option(
+        "none", cli="--filter",
+        examples=("none", "ma:3", "ma:5", "ma:9", "savgol:7,3", "savgol:11,3", "savgol:21,3", "savgol:41,3", "rts"),
+        help="smoothing before differentiation: none | ma:N (moving average of N samples) | savgol:N,P "
+             "(Savitzky-Golay window N, order P) on x, y, psi on the h-grid | rts (Kalman/RTS smoother of the "
+             "kinematic states, for measured noisy tracks)")
+    rcond: float = option(
+        1e-9, cli="--rcond", metavar="R", parse=parse_rcond,
+        help="relative singular-value threshold of the column-scaled matrix (default 1e-9), or per "
+             "equation X=r,Y=r,N=r")
+    rank: tuple = option(
+        (), cli="--rank", metavar="X=n,Y=n,N=n", parse=lambda s: {"rank": parse_rank(s)},
+        help="number of singular values kept per equation (instead of a threshold)")
+    rcond_eq: tuple = option(
+        (), help="per-equation thresholds ((eq, r), ...) overriding rcond (on the CLI: --rcond X=r,...)")
+    ridge: float = option(
+        0.0, cli="--ridge", metavar="K", parse=lambda s: {"ridge": parse_number(s, "--ridge", nonneg=True)},
+        help="Tikhonov (ridge) factor k on the column-scaled matrix (dimensionless, compare with the "
+             "squared singular values); 0 = off")
+    solver: str = option(
+        "svd", cli="--solver", choices=("svd", "lstsq"), labels=("SVD (truncated)", "least squares (numpy lstsq)"),
+        help="svd: column-scaled truncated SVD with diagnostics; lstsq: numpy least squares as a "
+             "cross-check (no truncation)")
+    xg: bool = option(
+        True, cli="--xg",
+        help="rigid-body x_G terms about midship (default); --no-xg: origin at the CG (x_G = 0), as the thesis")
+    known: str = option(
+        "auto", cli="--known", choices=("auto", "model", "thrust", "columns"),
+        help="known forces: model (propeller/rudder models of the ship file on the measured kinematics), "
+             "thrust (measured thrust_N for X_P, rudder from the model), columns (X_N, Y_N, N_Nm of the "
+             "track), auto (columns if present, else model)")
+    trim_edges: int = option(
+        0, cli="--trim-edges", metavar="K", parse=lambda s: {"trim_edges": parse_int(s, "--trim-edges")},
+        help="drop K rows at each end of every track (the rows of the one-sided difference formulas "
+             "6.29/6.30, whose truncation error is far larger than the interior one)")
+
+    def rank_for(self, eq: str) -> int | None:
+        return dict(self.rank).get(eq)
+
+    def rcond_for(self, eq: str) -> float:
+        return dict(self.rcond_eq).get(eq, self.rcond)
+
+    def validated(self) -> "FitSettings":
+        if self.h is not None and not (isinstance(self.h, (int, float)) and math.isfinite(self.h) and self.h > 0):
+            raise InputError(f"h (differentiation step) must be > 0 s, got {self.h}")
+        if self.filter != "rts":
+            parse_filter(self.filter)
+        if not (math.isfinite(self.rcond) and 0 <= self.rcond < 1):
+            raise InputError(f"rcond must lie in [0, 1), got {self.rcond}")
+        if not (math.isfinite(self.ridge) and self.ridge >= 0):
+            raise InputError(f"ridge factor k must be >= 0, got {self.ridge}")
+        check_choice(FitSettings, "solver", self.solver)
+        check_choice(FitSettings, "known", self.known)
+        if isinstance(self.trim_edges, bool) or not isinstance(self.trim_edges, int) or self.trim_edges < 0:
+            raise InputError(f"trim_edges must be a whole number >= 0, got {self.trim_edges!r}")
+        for eq, r in self.rcond_eq:
+            if eq not in EQUATIONS or not (isinstance(r, (int, float)) and math.isfinite(r) and 0 <= r < 1):
+                raise InputError(f"rcond per equation must be given as X=r,Y=r,N=r with 0 <= r < 1, got {eq}={r}")
+        for eq, n in self.rank:
+            if eq not in EQUATIONS or isinstance(n, bool) or not isinstance(n, int) or n < 0:
+                raise InputError(f"rank must be given as X=n,Y=n,N=n with n >= 0, got {eq}={n}")
+        return self
+
+
+#: where the known forces come from (the choices of FitSettings.known)
+KNOWN_MODES = option_of(FitSettings, "known").choices

@@ -1,7 +1,7 @@
 """Regressor terms: coefficient names, their regressor columns, term sets and non-dimensionalisation.
 
 A coefficient name is an equation letter (``X``, ``Y`` or ``N``) followed by its factors, e.g.
-``Xudot``, ``Xuu``, ``Xrvu``, ``Yvdot``, ``Y|v|v``, ``N|r|r`` (DESIGN §3).  The factors are
+``Xudot``, ``Xuu``, ``Xrvu``, ``Yvdot``, ``Y|v|v``, ``N|r|r`` (docs/conventions.md#coefficient-names).  The factors are
 
     velocities      u  v  |u|  |v|      (m/s)
     rates           r  |r|              (rad/s)
@@ -15,7 +15,7 @@ taken linear in the accelerations and uncoupled from the velocities (thesis App.
 The name keeps the user's spelling (``Xrvu`` stays ``Xrvu``; ``Y|v|v`` and ``Yv|v|`` are both
 accepted), but two names for the same product in one set (``Xrvu`` and ``Xvur``) are an error.
 
-Non-dimensional ("primed") values follow DESIGN §3 / thesis App. K; see
+Non-dimensional ("primed") values follow docs/conventions.md#non-dimensional-values / thesis App. K; see
 :func:`nondimensional_factor` for the derivation and the Appendix K misprints.
 """
 
@@ -370,16 +370,16 @@ Kept (thesis spelling):
 Left out, and why:
   * every term with δ (X_δδ, X_rδ, X_vδ, X_δδu, X_rδu, X_vδu, X_rvδ; Y/N_δ, _δu, _δuu, _δδδ,
     _rrδ, _vvδ, _vrδ (printed "vrd"), _δδr, _δδv): the rudder force is a known force X_R, Y_R, N_R
-    from the rudder model (DESIGN §6), not a hull regressor;
+    from the rudder model (docs/identification.md#known-forces), not a hull regressor;
   * the constants X_e, Y_e, N_e: no regressor column (a bias), and the regression equations of
-    DESIGN §6 / thesis 6.1-6.3 have none; the u-polynomial Xu, Xuu, Xuuu models the resistance;
+    docs/identification.md#regression-equations / thesis 6.1-6.3 have none; the u-polynomial Xu, Xuu, Xuuu models the resistance;
   * Y_u, Y_uu, N_u, N_uu: even in (v, r).  Port/starboard symmetry makes Y and N odd functions
     of (v, r, δ) — a ship sailing straight ahead feels no side force or yaw moment — so these
     vanish.  (Eqs. 4.36/4.37 and App. B.4/B.6 keep them, and B.4/B.6 also keep Y_vr, N_vr: the
     appendix zeroes only the pure squares Y_vv, Y_rr, so its symmetry argument is incomplete.)
     Likewise X keeps only even functions of (v, r): X_v, X_r, X_uv, X_ur are zero (App. B.1).
   * Y_ṙ and N_v̇ (the cross-coupled added masses in 4.36/4.37): the regression equations
-    (thesis 6.2-6.3, DESIGN §6) and the re-simulation mass matrix use only Y_v̇ and N_ṙ; the
+    (thesis 6.2-6.3, docs/identification.md#regression-equations) and the re-simulation mass matrix use only Y_v̇ and N_ṙ; the
     parser accepts ``Yrdot``/``Nvdot`` if a user wants them.
 """
 
@@ -433,7 +433,7 @@ def _check_scales(rho, L, d, U):
 
 
 def nondimensional_factor(term: str | Term, rho: float, L: float, d: float, U: float) -> float:
-    """Factor f with ``primed = value * f`` (DESIGN §3, thesis App. K).
+    """Factor f with ``primed = value * f`` (docs/conventions.md#non-dimensional-values, thesis App. K).
 
     Derivation.  A term contributes F = c · Π(factors).  Primed quantities: F' = F/(½ρLdU²)
     (X, Y) or F/(½ρL²dU²) (N); u, v, |u|, |v| = (·)' U; r, |r| = (·)' U/L; u̇, v̇ = (·)' U²/L;
@@ -536,3 +536,23 @@ __all__ = [
     "scale_exponents", "nondimensional_factor", "nondimensional_value", "dimensional_value",
     "si_unit", "display_name",
 ]
+
+
+def term_set(spec, exclude=()) -> TermSet:
+    """The coefficient set a user names: a TermSet, a preset name (lar35, taylor3, linear), the path
+    of a text file of names, or names separated by commas; minus the coefficients in `exclude`
+    (names or comma-separated strings, matched by product)."""
+    if isinstance(spec, TermSet):
+        ts = spec
+    elif not isinstance(spec, str) or not spec.strip():
+        raise InputError(f"coefficient set: expected a preset ({', '.join(PRESETS)}), a file or names, got {spec!r}")
+    elif spec.strip().lower() in PRESETS:
+        ts = preset(spec)
+    elif Path(spec).is_file():
+        ts = TermSet.from_file(spec)
+    else:
+        ts = TermSet.from_names(spec, name="custom")
+    if isinstance(exclude, str):
+        exclude = [exclude]
+    drop = [n for e in exclude for n in str(e).split(",") if n.strip()]
+    return ts.without([n.strip() for n in drop]) if drop else ts

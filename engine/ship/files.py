@@ -59,8 +59,10 @@ def ship_from_dict(doc: dict, where: str = "ship") -> Ship:
         lam = _number(doc, "scale", where, positive=True)
         rho = _number(doc, "rho", where, positive=True, default=base.particulars.rho)
         ship = froude_scale(base, lam / base.scale, rho=rho)
+        # approach speed: the Froude-scaled base speed unless the file gives one (m/s at this scale)
+        U0 = _number(doc, "approach_speed", where, positive=True, default=ship.approach_speed)
         return replace(ship, name=str(doc.get("name", ship.name)),
-                       description=str(doc.get("description", ship.description)), scale=lam)
+                       description=str(doc.get("description", ship.description)), scale=lam, approach_speed=U0)
 
     _check_unknown(doc, {"name", "description", "scale", "particulars", "mass", "propeller", "rudder",
                          "hull", "operation"}, where)
@@ -157,12 +159,14 @@ def check_ship_for_tracks(ship: Ship, tracks, what: str = "track") -> None:
             warn(f"{what} '{t.name}' was recorded for ship '{t.meta.ship}', using '{ship.name}'")
 
 
-def resolve_ship(spec=None, tracks=(), *, fitted_for: str | None = None, what: str = "track") -> Ship:
+def resolve_ship(spec=None, tracks=(), *, fitted_for: str | None = None, what: str = "track",
+                 check: bool = True) -> Ship:
     """The ship a command works with, checked against its tracks.
 
     spec: a `Ship`, a preset name or a TOML path; else `fitted_for` (the ship a coefficient set
     names); else the ship named in the tracks' metadata (all must agree); else 'kvlcc2'.  A ship at
-    another scale than a track is an error (`check_ship_for_tracks`).
+    another scale than a track is an error (`check_ship_for_tracks`; check=False leaves that to the
+    operation that follows, e.g. `fit`, which checks itself).
     """
     if isinstance(spec, Ship):
         ship = spec
@@ -179,5 +183,6 @@ def resolve_ship(spec=None, tracks=(), *, fitted_for: str | None = None, what: s
     if fitted_for is not None and ship.name != fitted_for:
         raise InputError(f"the coefficient set was fitted for ship '{fitted_for}', not '{ship.name}': its SI "
                          f"coefficients belong to that ship's size and mass (use that ship or refit)")
-    check_ship_for_tracks(ship, tracks, what)
+    if check:
+        check_ship_for_tracks(ship, tracks, what)
     return ship

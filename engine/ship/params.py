@@ -1,7 +1,7 @@
 """Ship parameters: the frozen dataclasses a ship file (engine/ship/presets/*.toml) is read into.
 
 All values SI (m, kg, s, rad) except where a name says otherwise; MMG interaction factors and hull
-derivatives are non-dimensional exactly as in Yasukawa & Yoshimura (2015) / DESIGN §4.
+derivatives are non-dimensional exactly as in Yasukawa & Yoshimura (2015); docs/mmg_model.md#ship-files.
 """
 from __future__ import annotations
 

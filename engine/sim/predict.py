@@ -4,21 +4,47 @@ from __future__ import annotations
 import numpy as np
 
 from .. import columns as C
-from ..errors import InputError
+from ..errors import InputError, warn
 from ..ship import Ship
 from ..track import Track
 from .models import FittedModel
 from .simulate import Schedule, SimResult, simulate
 
 
+def _model_for(result, ship: Ship) -> FittedModel:
+    """The fitted model of a coefficient set for `ship`, refusing a set fitted for another ship (its
+    SI coefficients belong to that ship's size and mass) and warning about unresolved directions."""
+    if isinstance(result, FittedModel):
+        return result
+    if getattr(result, "ship", ship.name) != ship.name:
+        raise InputError(f"the coefficient set was fitted for ship '{result.ship}', not '{ship.name}': its SI "
+                         f"coefficients belong to that ship's size and mass (use that ship or refit)")
+    unresolved = [u.words for e in getattr(result, "equations", ()) for u in e.unresolved]
+    if unresolved:
+        warn(f"the coefficient set has {len(unresolved)} unresolved direction(s) (e.g. {unresolved[0]}); its "
+             f"predictions are not determined by the fitted data")
+    return FittedModel.from_fit(result, ship)
+
+
 def predict(result, ship: Ship, manoeuvre, **kw) -> SimResult:
     """Simulate `manoeuvre` with a fitted set (same controller and propeller/rudder as the reference).
 
-    Keyword arguments go to `simulate.simulate` (speed, rps, duration, dt, method, name); rps
-    defaults to the reference trim so both runs use the same controls.
+    result: a FitResult (or a FittedModel); keyword arguments go to `simulate.simulate` (speed,
+    rps, duration, dt, method, name); rps defaults to the reference trim so both runs use the same
+    controls.
     """
-    model = FittedModel.from_fit(result, ship) if not isinstance(result, FittedModel) else result
-    return simulate(ship, manoeuvre, model=model, **kw)
+    return simulate(ship, manoeuvre, model=_model_for(result, ship), **kw)
+
+
+def replay(result, track: Track, ship: Ship, **kw) -> SimResult:
+    """Replay a track's measured rudder and rps with a fitted set, from the track's first pose and
+    velocities (keyword arguments as `predict`: duration, dt, method, name, speed)."""
+    model = _model_for(result, ship)
+    sched, init = replay_schedule(track)
+    d0 = track.data
+    pose = (float(d0[C.X].iloc[0]), float(d0[C.Y].iloc[0]), float(d0[C.PSI].iloc[0]))
+    kw.setdefault("name", f"{track.name}_replay")
+    return simulate(ship, sched, model=model, initial=pose + tuple(init), **kw)
 
 
 def replay_schedule(track: Track) -> tuple[Schedule, tuple]:

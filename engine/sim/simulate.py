@@ -61,18 +61,50 @@ def _check_side(side: str, what: str) -> int:
 
 
 def _check_rudder(deg: float, what="rudder") -> None:
-    if not (math.isfinite(deg) and -90.0 < deg < 90.0):
+    if not (isinstance(deg, (int, float)) and math.isfinite(deg) and -90.0 < deg < 90.0):
         raise InputError(f"{what} angle must lie within +-90 deg, got {deg}")
+    if deg < 0:
+        raise InputError(f"{what} angle is a magnitude in deg, got {deg}; choose the direction with the side "
+                         f"(turning) or the first rudder direction (zig-zag)")
+
+
+#: the standard manoeuvres by name (`standard_manoeuvre`)
+MANOEUVRES = ("turning", "zigzag", "acceleration")
+
+
+def standard_manoeuvre(kind: str, *, rudder_deg: float | None = None, heading_deg: float | None = None,
+                       side: str = "starboard", start_speed: float | None = None):
+    """A standard manoeuvre by name: 'turning' (rudder default 35 deg), 'zigzag' (rudder default
+    10 deg, switching heading default = rudder), 'acceleration' (start speed in m/s, default half
+    the approach speed).  side: turning side, or the first rudder direction of a zig-zag."""
+    if kind not in MANOEUVRES:
+        raise InputError(f"manoeuvre must be one of {', '.join(MANOEUVRES)}, got {kind!r}")
+    if rudder_deg is not None:
+        _check_rudder(rudder_deg)
+    if kind == "turning":
+        return TurningCircle(rudder_deg=35.0 if rudder_deg is None else rudder_deg, side=side)
+    if kind == "zigzag":
+        return ZigZag(rudder_deg=10.0 if rudder_deg is None else rudder_deg, switch_deg=heading_deg, first=side)
+    return Acceleration(start_speed=start_speed)
 
 
 # ------------------------------------------------------------------------------ results
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SimResult:
+    """A simulated manoeuvre: the track, and whether (and why) the model diverged."""
     track: Track
     diverged: bool = False
     reason: str = ""          # why the run stopped early
     t_stop: float | None = None
+
+    def to_frame(self):
+        """The simulated track's data (SI columns, engine/columns.py)."""
+        return self.track.to_frame()
+
+    def __repr__(self) -> str:
+        state = f"diverged: {self.reason}" if self.diverged else "completed"
+        return f"SimResult({self.track!r}, {state})"
 
 
 # ------------------------------------------------------------------------------ integration

@@ -1,0 +1,292 @@
+"""The Python API: the small, stable front door re-exported by ``import shipid``.
+
+Each function takes and returns plain values (frozen dataclasses, pandas DataFrames) and does the
+same checks as the command line, which calls the same engine functions.  Heavy modules (the
+compiled simulator, scipy) load on first use, so ``import shipid`` is quick.
+
+Example
+-------
+>>> import shipid
+>>> ship = shipid.load_ship("kvlcc2")
+>>> turn = shipid.simulate(ship, shipid.TurningCircle(35, "starboard"))
+>>> round(shipid.metrics(turn.track, ship)["tactical_diameter_L"], 2)
+3.11
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Iterable, Mapping, Sequence
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .metrics import Metrics
+    from .regression import FitResult, FitSettings, TermSet
+    from .ship import Ship
+    from .sim import SimResult
+    from .track import Track
+
+__all__ = ["load_ship", "read_track", "read_tracks", "write_track", "read_coefficients", "write_coefficients",
+           "simulate", "metrics", "fit", "predict", "replay", "sample_tracks_dir"]
+
+
+def load_ship(spec: "str | Path | Ship") -> "Ship":
+    """Load a ship: a bundled preset or a ship file of your own.
+
+    Parameters
+    ----------
+    spec : str or Path or Ship
+        Preset name (``"kvlcc2"``, ``"kvlcc2_l7"``, ``"kvlcc2_simman"``, ``"kvlcc2_simman_full"``) or
+        the path of a TOML ship file (layout: docs/mmg_model.md#ship-files).  A `Ship` is returned as is.
+
+    Returns
+    -------
+    Ship
+        Frozen parameters in SI units (``ship.L``, ``ship.mass.m``, ``ship.approach_speed`` ...).
+
+    Examples
+    --------
+    >>> import shipid
+    >>> shipid.load_ship("kvlcc2_l7").L
+    7.0
+    """
+    from .ship import Ship, load_ship as _load
+
+    return spec if isinstance(spec, Ship) else _load(str(spec))
+
+
+def read_track(path: "str | Path", format: str = "auto", mapping=None) -> "Track":
+    """Read one track file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A shipid CSV (with its optional ``.meta.json`` sidecar), a SIMMAN 2008 HSVA or MARIN
+        ``.dat`` file, or any delimited log with a column mapping.
+    format : {"auto", "shipid", "simman-hsva", "simman-marin", "mapped"}
+        ``auto`` recognises SIMMAN files by name or first line and ``.csv`` as shipid CSV.
+    mapping : ColumnMapping or path, optional
+        Column mapping (JSON) for ``format="mapped"`` (README, "Measured tracks").
+
+    Returns
+    -------
+    Track
+        SI columns (``t_s, x_m, y_m, psi_rad, delta_rad, n_rps`` ...), rudder positive to starboard.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> tr = shipid.read_track(shipid.sample_tracks_dir() / "zigzag_10_10_starboard.csv")
+    >>> tr.meta.ship, len(tr) > 100
+    ('kvlcc2', True)
+    """
+    from .io import load_track
+
+    return load_track(path, format=format, mapping=mapping)
+
+
+def read_tracks(*paths: "str | Path", format: str = "auto", mapping=None) -> "list[Track]":
+    """Read several track files and/or folders (a folder: its ``manifest.json`` or every ``*.csv``).
+
+    Examples
+    --------
+    >>> import shipid
+    >>> [t.name for t in shipid.read_tracks(shipid.sample_tracks_dir())][:2]
+    ['acceleration', 'zigzag_10_10_starboard']
+    """
+    from .io import load_track, tracks_in_dir
+
+    out = []
+    for p in paths:
+        if Path(p).is_dir():
+            out.extend(tracks_in_dir(p))
+        else:
+            out.append(load_track(p, format=format, mapping=mapping))
+    return out
+
+
+def write_track(track: "Track", path: "str | Path", *, overwrite: bool = False) -> Path:
+    """Write a track as shipid CSV (angles in degrees) plus its ``.meta.json`` sidecar, atomically;
+    an existing file is only replaced with ``overwrite=True``."""
+    from .io import write_track as _write
+
+    return _write(track, path, overwrite=overwrite)
+
+
+def read_coefficients(path: "str | Path") -> "FitResult":
+    """Read a coefficient set (JSON, schema ``shipid.coefficients``) written by `write_coefficients`
+    or ``shipid fit``."""
+    from .io.coeffile import load_fit
+
+    return load_fit(path)
+
+
+def write_coefficients(result: "FitResult", path: "str | Path", *, overwrite: bool = False,
+                       csv: "str | Path | None" = None) -> Path:
+    """Write a coefficient set as JSON (exact round trip) and optionally its table as CSV.  Both
+    targets are checked before either is written; each write is atomic."""
+    from .io.coeffile import save_csv, save_fit
+    from .io.output import check_output
+
+    check_output(path, overwrite, "overwrite=True")
+    if csv is not None:
+        check_output(csv, overwrite, "overwrite=True")
+    out = save_fit(result, path, overwrite=overwrite)
+    if csv is not None:
+        save_csv(result, csv, overwrite=overwrite)
+    return out
+
+
+def simulate(ship: "str | Ship", manoeuvre="turning", **kw) -> "SimResult":
+    """Simulate a manoeuvre with the ship's MMG reference model (fixed-step RK4).
+
+    Parameters
+    ----------
+    ship : str or Ship
+        Preset name, ship-file path or `Ship`.
+    manoeuvre : TurningCircle, ZigZag, Acceleration, Schedule or str
+        A manoeuvre object, or ``"turning"`` / ``"zigzag"`` / ``"acceleration"`` with their defaults
+        (35 deg starboard turn; 10/10 zig-zag starting to starboard; acceleration from half speed).
+    **kw
+        speed (m/s), rps, duration (s), dt (s), method ("rk4" | "euler"), name, initial.
+
+    Returns
+    -------
+    SimResult
+        ``.track`` (a Track), ``.diverged`` and ``.reason``.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> run = shipid.simulate("kvlcc2", shipid.ZigZag(20, first="port"))
+    >>> run.diverged
+    False
+    """
+    from .sim import simulate as _simulate, standard_manoeuvre
+
+    man = standard_manoeuvre(manoeuvre) if isinstance(manoeuvre, str) else manoeuvre
+    return _simulate(load_ship(ship), man, **kw)
+
+
+def metrics(track: "Track", ship: "str | Ship | None" = None) -> "Metrics":
+    """IMO manoeuvre figures of a track (turning circle or zig-zag, detected from the rudder).
+
+    Parameters
+    ----------
+    track : Track
+        Simulated or measured.
+    ship : str or Ship, optional
+        Default: the ship named in the track's metadata.  A ship at another scale than the track
+        is an error.
+
+    Returns
+    -------
+    Metrics
+        ``m["advance_L"]``, ``m["tactical_diameter_L"]``, ``m["overshoot_deg"]`` ...,
+        ``m.imo`` (criteria with limits), ``m.to_frame()``.
+    """
+    from .metrics import Metrics, track_metrics
+    from .ship import resolve_ship
+
+    s = resolve_ship(ship, [track])
+    return Metrics(track_metrics(track, s.L))
+
+
+def fit(tracks: "Track | Sequence[Track]", ship: "str | Ship | None" = None, terms: "str | TermSet" = "lar35", *,
+        exclude: Iterable[str] = (), settings: "FitSettings | None" = None,
+        fixed: "Mapping[str, float] | FitResult | None" = None, weights: Sequence[float] | None = None,
+        **options) -> "FitResult":
+    """Identify the coefficients of a term set from merged tracks (truncated SVD with diagnostics).
+
+    Parameters
+    ----------
+    tracks : Track or sequence of Track
+        Differentiated one by one, then stacked.
+    ship : str or Ship, optional
+        Default: the ship named in the tracks' metadata.  Its scale must match the tracks'.
+    terms : str or TermSet
+        Preset (``"lar35"``, ``"taylor3"``, ``"linear"``), names (``"Xudot,Xuu,Yvdot,..."``) or a file.
+    exclude : iterable of str
+        Coefficients to switch off.
+    settings : FitSettings, optional
+        Numerical settings; or give its fields as keywords (``h=1.0, filter="rts", rcond=1e-6``).
+    fixed : mapping or FitResult, optional
+        Coefficients known from an earlier fit (sequential use, thesis §7.7.1).
+    weights : sequence of float, optional
+        Row weight per track.
+
+    Returns
+    -------
+    FitResult
+        ``.to_frame()`` coefficient table, ``.summary()``, ``.equations`` diagnostics.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> tracks = shipid.read_tracks(shipid.sample_tracks_dir())
+    >>> res = shipid.fit(tracks, terms="linear", h=1.0)
+    >>> res.to_frame().loc["Yvdot", "unit"]
+    'kg'
+    """
+    from dataclasses import replace
+
+    from .regression import FitResult, FitSettings, fit as _fit, term_set
+    from .ship import resolve_ship
+    from .track import Track
+
+    tracks = [tracks] if isinstance(tracks, Track) else list(tracks)
+    s = resolve_ship(ship, tracks, check=False)              # _fit checks the tracks against it
+    st = replace(settings or FitSettings(), **options).validated()
+    if isinstance(fixed, FitResult):
+        fixed = dict(fixed.coefficients)
+    return _fit(tracks, s, term_set(terms, exclude), st, fixed=fixed, weights=weights)
+
+
+def predict(coefficients: "FitResult | str | Path", manoeuvre="turning", *, ship: "str | Ship | None" = None,
+            **kw) -> "SimResult":
+    """Simulate a manoeuvre with a fitted coefficient set (same controls as the MMG reference).
+
+    Parameters
+    ----------
+    coefficients : FitResult or path
+        A fit, or its JSON file.
+    manoeuvre : TurningCircle, ZigZag, Acceleration, Schedule or str
+        As in `simulate`.
+    ship : str or Ship, optional
+        Default: the ship the set was fitted for; another ship is an error.
+    **kw
+        speed, rps, duration, dt, method, name.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> res = shipid.fit(shipid.read_tracks(shipid.sample_tracks_dir()), h=1.0)
+    >>> shipid.predict(res, shipid.TurningCircle(35, "port")).diverged
+    False
+    """
+    from .sim import predict as _predict, standard_manoeuvre
+
+    res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
+    s = _ship_of(res, ship)
+    man = standard_manoeuvre(manoeuvre) if isinstance(manoeuvre, str) else manoeuvre
+    return _predict(res, s, man, **kw)
+
+
+def replay(coefficients: "FitResult | str | Path", track: "Track", *, ship: "str | Ship | None" = None,
+           **kw) -> "SimResult":
+    """Replay a track's measured rudder and rps with a fitted set, from its first pose and velocities."""
+    from .sim import replay as _replay
+
+    res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
+    return _replay(res, track, _ship_of(res, ship, [track]), **kw)
+
+
+def _ship_of(result, ship, tracks=()):
+    from .ship import resolve_ship
+
+    return resolve_ship(ship, tracks, fitted_for=result.ship)
+
+
+def sample_tracks_dir() -> Path:
+    """The folder of the KVLCC2 sample tracks installed with shipid."""
+    from .samples import sample_tracks_dir as _dir
+
+    return _dir()
