@@ -12,14 +12,16 @@ import traceback
 
 from shipid.engine.errors import InputError
 
-from shipid.engine.regression import KNOWN_MODES, reference_primed
+from shipid.engine.options import option_of
+from shipid.engine.regression import FitSettings, reference_primed
 from shipid.engine.regression.terms import display_name, parse_term, preset, preset_names, si_unit
 
 from .figures import pretty_unit
 from .pipeline import EQS
 
-FILTERS = ("none", "ma:3", "ma:5", "ma:9", "savgol:7,3", "savgol:11,3", "savgol:21,3", "savgol:41,3")
-SOLVERS = {"SVD (truncated)": "svd", "least squares (numpy lstsq)": "lstsq"}
+# the fit options' choices, labels and help come from their one definition (FitSettings)
+OPT = {name: option_of(FitSettings, name) for name in ("h", "filter", "known", "solver", "ridge", "xg")}
+FILTERS = OPT["filter"].examples
 TRUNCATIONS = {"relative threshold": "threshold", "rank": "rank"}
 EQ_NAMES = {"X": "X — surge force", "Y": "Y — sway force", "N": "N — yaw moment"}
 
@@ -111,27 +113,22 @@ class Controls:
             self.preset = gui.add_dropdown("Preset", preset_names(), initial_value=st.preset,
                                            hint="lar35: thesis low-aspect-ratio set (35); taylor3: 3rd-order Taylor; linear")
             self.preset.on_update(self._safe(self._on_preset))
-            self.xg = gui.add_checkbox("x_G terms", st.xg,
-                                       hint="rigid-body terms with the CG at x_G forward of midship; off: origin at the CG "
-                                            "(x_G = 0, as in the thesis)")
+            self.xg = gui.add_checkbox("x_G terms", st.xg, hint=OPT["xg"].help)
             self.xg.on_update(self._safe(lambda e: self.s.set(xg=bool(self.xg.value))))
         self._build_coefficients(st.preset, st.terms)
 
         # ---- numerics
         with self.tab_num:
-            self.h = gui.add_number("h (s)", float(st.h), min=0.01, max=60.0, step=0.01,
-                                    hint="differentiation step of the Richardson scheme (thesis: 1 s full scale); a multiple of "
-                                         "the tracks' sampling interval (1 s for the sample tracks)")
+            self.h = gui.add_number("h (s)", float(st.h), min=0.01, max=60.0, step=0.01, hint=OPT["h"].help)
             self.h.on_update(self._safe(self._on_h))
             self.filter = gui.add_dropdown("Filter", FILTERS, initial_value=st.filter if st.filter in FILTERS else "none",
-                                           hint="smoothing of x, y, ψ on the h-grid before differentiation "
-                                                "(ma: moving average, savgol: Savitzky–Golay window,order)")
+                                           hint=OPT["filter"].help)
             self.filter.on_update(self._safe(lambda e: self.s.set(filter=self.filter.value)))
-            self.known = gui.add_dropdown("Known forces", KNOWN_MODES, initial_value=st.known,
-                                          hint="auto: X_N/Y_N/N_Nm columns if present, else propeller/rudder models")
+            self.known = gui.add_dropdown("Known forces", OPT["known"].choices, initial_value=st.known,
+                                          hint=OPT["known"].help)
             self.known.on_update(self._safe(lambda e: self.s.set(known=self.known.value)))
-            inv_s = {v: k for k, v in SOLVERS.items()}
-            self.solver = gui.add_dropdown("Solver", tuple(SOLVERS), initial_value=inv_s[st.solver])
+            self.solver = gui.add_dropdown("Solver", OPT["solver"].labels, initial_value=OPT["solver"].label(st.solver),
+                                           hint=OPT["solver"].help)
             self.solver.on_update(self._safe(lambda e: self._on_solver()))
             inv_t = {v: k for k, v in TRUNCATIONS.items()}
             self.truncation = gui.add_dropdown("Truncation", tuple(TRUNCATIONS), initial_value=inv_t[st.truncation],
@@ -152,8 +149,7 @@ class Controls:
                                                initial_value=int(min(rk.get(eq, n[eq]), n[eq])),
                                                hint=f"equation {eq}: number of singular values kept")
                 self.rank[eq].on_update(self._safe(functools.partial(self._on_rank, eq)))
-            self.ridge = gui.add_number("Ridge k", float(st.ridge), min=0.0, max=1.0, step=1e-6,
-                                        hint="Tikhonov factor on the column-scaled matrix (compare with σ_i²); 0 = off")
+            self.ridge = gui.add_number("Ridge k", float(st.ridge), min=0.0, max=1.0, step=1e-6, hint=OPT["ridge"].help)
             self.ridge.on_update(self._safe(lambda e: self.s.set(ridge=float(self.ridge.value))))
             self._show_solver_rows()
 
@@ -280,7 +276,7 @@ class Controls:
         self.s.set(h=h)
 
     def _on_solver(self):
-        self.s.set(solver=SOLVERS[self.solver.value], truncation=TRUNCATIONS[self.truncation.value])
+        self.s.set(solver=OPT["solver"].value_of(self.solver.value), truncation=TRUNCATIONS[self.truncation.value])
         self._show_solver_rows()
 
     def _show_solver_rows(self):

@@ -29,6 +29,7 @@ from shipid.engine.regression.terms import TermSet, preset
 from shipid.engine.track import Track
 
 EQS = ("X", "Y", "N")
+_FIT = FitSettings()
 PREVIEW_DT = 1.0  # s at full scale (Froude-scaled below); converged to < 0.01 % for KVLCC2
 
 #: standard manoeuvres offered for prediction: key -> (label, manoeuvre)
@@ -52,20 +53,21 @@ class Settings:
     tracks: tuple = ()                 # selected track names (merged into the fit)
     preset: str = "lar35"
     terms: tuple = ()                  # enabled coefficient names, in preset order
-    xg: bool = True
+    # the fit options and their defaults: FitSettings (engine/regression/settings.py), defined once
+    xg: bool = _FIT.xg
     h: float = 1.0
-    filter: str = "none"
-    known: str = "auto"
-    solver: str = "svd"                # 'svd' | 'lstsq'
+    filter: str = _FIT.filter
+    known: str = _FIT.known
+    solver: str = _FIT.solver          # 'svd' | 'lstsq'
     truncation: str = "threshold"      # 'threshold' | 'rank'
-    log_rcond: tuple = (("X", -9.0), ("Y", -9.0), ("N", -9.0))   # log10 relative threshold per eq
+    log_rcond: tuple = tuple((eq, math.log10(_FIT.rcond)) for eq in EQS)   # log10 relative threshold per eq
     rank: tuple = ()                   # (("X", n), ...) used when truncation == 'rank'
-    ridge: float = 0.0
+    ridge: float = _FIT.ridge
     manoeuvre: str = "std:turning_35_starboard"   # 'std:<key>' or 'track:<name>'
     forces_on: str = ""                # a selected track name or PREDICTION ('' = automatic)
 
     def rcond_for(self, eq: str) -> float:
-        return 10.0 ** float(dict(self.log_rcond).get(eq, -9.0))
+        return 10.0 ** float(dict(self.log_rcond).get(eq, math.log10(_FIT.rcond)))
 
 
 def default_settings(tracks: list[Track], ship: Ship) -> Settings:
