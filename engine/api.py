@@ -45,7 +45,7 @@ def load_ship(spec: "str | Path | Ship") -> "Ship":
     Examples
     --------
     >>> import shipid
-    >>> shipid.load_ship("kvlcc2_l7").L
+    >>> round(shipid.load_ship("kvlcc2_l7").L, 3)      # 320 m / 45.714
     7.0
     """
     from .ship import Ship, load_ship as _load

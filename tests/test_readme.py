@@ -24,3 +24,23 @@ def test_readme_mapping_example_is_a_valid_mapping(tmp_path):
     p.write_text(json.dumps(doc))
     m = ColumnMapping.from_json(p)
     assert m.rudder_sign == "port" and m.lat is not None
+
+
+def test_readme_python_api_example_runs(tmp_path, monkeypatch, capsys):
+    """The README's Python API example, executed as written (in an empty folder)."""
+    import math
+
+    text = (ROOT / "README.md").read_text()
+    code = re.findall(r"```python\n(.*?)\n```", text, re.S)[0]
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("FitResult(set 'lar35', ship 'kvlcc2'") and "rank" in out[0]
+    assert out[1] == "[%r, 'kg']" % ns["table"].loc["Yvdot", "primed"]
+    assert out[2].startswith("Metrics(turning: advance") and "tactical diameter" in out[2]
+    # the fitted set reproduces the MMG reference turn to port within the thesis §8.1 class (3 %)
+    td = float(out[3])
+    assert math.isclose(td, 3.10, rel_tol=0.03), td
+    assert (tmp_path / "coeffs.json").is_file() and (tmp_path / "coeffs.csv").is_file()
+    assert ns["again"].coefficients == ns["fit"].coefficients
