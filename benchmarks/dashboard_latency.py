@@ -100,6 +100,7 @@ def main():
     args = ap.parse_args()
 
     import viser
+
     from shipid.dashboard.app import Dashboard, load_inputs
     ship, tracks = load_inputs(None, "kvlcc2")
     port = free_port()

@@ -31,11 +31,10 @@ import time
 from pathlib import Path
 
 from shipid.engine import regression as identify
-from shipid.engine.regression import terms
-from shipid.engine.sim import FittedModel, predict
-from shipid.engine.ship import load_ship
-from shipid.engine.sim import TurningCircle, ZigZag, default_dt
 from shipid.engine.io import tracks_in_dir
+from shipid.engine.regression import terms
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import FittedModel, TurningCircle, ZigZag, default_dt, predict
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_tracks"
 TRACKS = ("acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard", "turning_35_starboard")
@@ -145,7 +144,7 @@ def main(argv=None) -> int:
             st.print_stats(10)
             text = buf.getvalue()
             body = text[text.index("   ncalls"):] if "   ncalls" in text else text
-            head = [l for l in text.splitlines() if "function calls" in l]
+            head = [line for line in text.splitlines() if "function calls" in line]
             print(f"\ncProfile of {target}: top 10 by {title} ({head[0].strip() if head else ''}; "
                   "profiling inflates the times)")
             print(body.rstrip())

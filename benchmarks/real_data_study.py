@@ -44,21 +44,26 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from shipid.engine import columns as C  # noqa: E402
-from shipid.engine.errors import InputError  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
-from shipid.engine.regression import KN, KX, KY, FitSettings, fit, nondim_scales, regression_data  # noqa: E402
+from shipid.engine import columns as C  # noqa: E402
+from shipid.engine.errors import InputError  # noqa: E402
 from shipid.engine.io import SIMMAN_SCALE, load_hsva, load_marin  # noqa: E402
-from shipid.engine.track import froude_scale_track
+from shipid.engine.kinematics.smoothing import smoothed_regression_data  # noqa: E402
 from shipid.engine.metrics import rudder_execute_time, track_metrics  # noqa: E402
-from shipid.engine.sim import predict  # noqa: E402
 from shipid.engine.noise import NoiseModel  # noqa: E402
+from shipid.engine.regression import KN, KX, KY, FitSettings, fit, nondim_scales  # noqa: E402
+from shipid.engine.regression.terms import TermSet, nondimensional_factor, parse_term, preset  # noqa: E402
 from shipid.engine.ship import load_ship  # noqa: E402
 from shipid.engine.ship.priors import added_mass_priors, mmg_primed_priors  # noqa: E402
-from shipid.engine.sim import Acceleration, TurningCircle, ZigZag, simulate  # noqa: E402
-from shipid.engine.kinematics.smoothing import smoothed_regression_data  # noqa: E402
-from shipid.engine.regression.terms import TermSet, nondimensional_factor, parse_term, preset  # noqa: E402
+from shipid.engine.sim import (  # noqa: E402
+    Acceleration,
+    TurningCircle,
+    ZigZag,
+    predict,  # noqa: E402
+    simulate,
+)
+from shipid.engine.track import froude_scale_track
 
 DATA = ROOT / ".." / "shared" / "data" / "kvlcc2_simman2008"
 TERMS = preset("lar35")
@@ -381,14 +386,15 @@ def part_b():
             r2 = "/".join(f"{e.r2:.3f}" if e.r2 is not None else "n/a" for e in res.equations)
             print(f"    {'':38s} 35 deg turn (L): " + "; ".join(line) + f"   R^2 X/Y/N {r2}")
     best = min(choice)
-    print(f"\n    selection rule (part b): a priori fit set S2; among the honest term/added-mass variants the lowest "
-          f"mean |OS1 error| of the HSVA self-prediction (MARIN never used): "
+    print("\n    selection rule (part b): a priori fit set S2; among the honest term/added-mass variants the lowest "
+          "mean |OS1 error| of the HSVA self-prediction (MARIN never used): "
           + ", ".join(f"{v} {e:.2f}" for e, v, _ in choice))
     print(f"    -> chosen: {best[1]}; its MARIN OS1 errors " + ", ".join(f"{k} {e}" for k, e in zip(MARIN, best[2]))
           + " deg (target within 2 deg)")
     print("\n    measured: HSVA " + ", ".join(f"{k[2:]} {v[0]:.2f}/{v[1]:.2f}" for k, v in hsva_meas.items())
           + "; MARIN " + ", ".join(f"{k} {v['measured'][0]:.2f}/{v['measured'][1]:.2f}" for k, v in marin.items()))
-    print("    reference 35 deg turn (docs/manoeuvres.md#reference-results, SIMMAN 2008 free-running): advance 3.02-3.10 L, tactical "
+    print("    reference 35 deg turn (docs/manoeuvres.md#reference-results, SIMMAN 2008 free-running): "
+          "advance 3.02-3.10 L, tactical "
           "diameter 3.07-3.33 L")
 
 

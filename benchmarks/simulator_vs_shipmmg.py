@@ -33,7 +33,6 @@ Run:  python benchmarks/simulator_vs_shipmmg.py [--repeats N]     (about a minut
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import statistics
 import sys
@@ -289,12 +288,12 @@ def main(argv=None) -> int:
         rows.append([label, f"{o['T']:.2f}", f"{1e3 * o['wall']:.1f}", f"{1e3 * s['wall']:.1f}",
                      f"{s['wall'] / o['wall']:.2f}x", fmt_acc(o["rows"][0][5], o["rows"][0][6], L),
                      fmt_acc(*s["err"], b.L_pp)])
-    tot_o = sum(ours[l]["wall"] for l, _ in MANOEUVRES)
-    tot_s = sum(sm_res[l]["wall"] for l, _ in MANOEUVRES)
+    tot_o = sum(ours[lab]["wall"] for lab, _ in MANOEUVRES)
+    tot_s = sum(sm_res[lab]["wall"] for lab, _ in MANOEUVRES)
     rows.append(["all three", "", f"{1e3 * tot_o:.1f}", f"{1e3 * tot_s:.1f}", f"{tot_s / tot_o:.2f}x", "", ""])
     table(["manoeuvre", "duration s", "ours wall ms", "shipmmg wall ms", "speed-up",
            "ours accuracy", "shipmmg accuracy"], rows)
-    best = min(sm_res[l]["wall"] / ours[l]["wall"] for l, _ in MANOEUVRES)
+    best = min(sm_res[lab]["wall"] / ours[lab]["wall"] for lab, _ in MANOEUVRES)
     print(f"\ntarget >= 10x faster at equal or better accuracy: speed-up at default dt "
           f"{best:.2f}x (worst manoeuvre) -> {'MET' if best >= 10 else 'NOT MET'}")
     print("at matched accuracy (coarsest of our tested dt whose max position error <= shipmmg's solver error):")

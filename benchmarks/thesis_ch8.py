@@ -15,13 +15,17 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from shipid.engine.regression import FitSettings, fit  # noqa: E402
-from shipid.engine.metrics import track_metrics  # noqa: E402
-from shipid.engine.sim import predict  # noqa: E402
-from shipid.engine.ship import load_ship  # noqa: E402
-from shipid.engine.sim import TurningCircle, ZigZag, simulate  # noqa: E402
-from shipid.engine.regression.terms import TermSet, preset  # noqa: E402
 from shipid.engine.io import tracks_in_dir  # noqa: E402
+from shipid.engine.metrics import track_metrics  # noqa: E402
+from shipid.engine.regression import FitSettings, fit  # noqa: E402
+from shipid.engine.regression.terms import TermSet, preset  # noqa: E402
+from shipid.engine.ship import load_ship  # noqa: E402
+from shipid.engine.sim import (  # noqa: E402
+    TurningCircle,
+    ZigZag,
+    predict,  # noqa: E402
+    simulate,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 MANS = {"10/10 stbd": ZigZag(10), "20/20 stbd": ZigZag(20), "turn 35 stbd": TurningCircle(35),

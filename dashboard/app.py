@@ -13,16 +13,14 @@ import sys
 import threading
 import time
 import traceback
-from pathlib import Path
 
 from shipid.engine.errors import InputError
+from shipid.engine.io import tracks_in_dir
 from shipid.engine.samples import sample_tracks_dir
 from shipid.engine.ship import load_ship
-from shipid.engine.io import tracks_in_dir
 
 from .pipeline import ReferenceCache
 from .session import Session
-
 
 
 def limit_blas_threads():

@@ -11,7 +11,6 @@ import threading
 import traceback
 
 from shipid.engine.errors import InputError
-
 from shipid.engine.options import option_of
 from shipid.engine.regression import FitSettings, reference_primed
 from shipid.engine.regression.terms import display_name, parse_term, preset, preset_names, si_unit
@@ -95,7 +94,7 @@ class Controls:
                 hint="sign convention of an uploaded shipid CSV without sidecar: positive rudder turns to "
                      "starboard (shipid, MMG) or to port (converted on loading). SIMMAN .dat files are detected.")
             self.upload = gui.add_upload_button("Upload track (CSV or SIMMAN .dat)", mime_type=".csv,.dat,text/csv",
-                                                hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (docs/conventions.md); "
+                                                hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (docs/conventions.md); "  # noqa: E501
                                                      "or an HSVA / MARIN SIMMAN 2008 file")
             self.upload.on_upload(self._safe(self._on_upload))
             gui.add_markdown("**Manoeuvre to predict**")
@@ -238,7 +237,7 @@ class Controls:
                         r = ref.get(t.name)
                         extra = f" · MMG reference {r:+.4g} (primed)" if r is not None else ""
                         box = self.gui.add_checkbox(t.name, t.name in enabled,
-                                                    hint=f"{display_name(t.name, 'unicode')} [{pretty_unit(si_unit(t.name))}]{extra}")
+                                                    hint=f"{display_name(t.name, 'unicode')} [{pretty_unit(si_unit(t.name))}]{extra}")  # noqa: E501
                         box.on_update(self._safe(lambda e: self._on_terms()))
                         self.coef_boxes[t.name] = box
 

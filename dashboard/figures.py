@@ -119,7 +119,8 @@ _TABLE_CSS = (
     ".sid-t th{background:#f1f3f5;text-align:right;padding:3px 6px;border-bottom:1px solid #ccc;position:sticky;top:0}"
     ".sid-t th:first-child,.sid-t td:first-child{text-align:left}"
     ".sid-t th:last-child,.sid-t td:last-child{padding-right:18px}"  # clear of the panel's scrollbar
-    ".sid-t td{padding:2px 6px;text-align:right;border-bottom:1px solid #eee;font-variant-numeric:tabular-nums;white-space:nowrap}"
+    ".sid-t td{padding:2px 6px;text-align:right;border-bottom:1px solid #eee;font-variant-numeric:tabular-nums;"
+    "white-space:nowrap}"
     ".sid-t tr.eq td{background:#f8f9fa;font-weight:600;text-align:left;color:#333}"
     ".sid-t .u{color:#777;font-size:10.5px}"
     ".sid-ok{color:#2b8a3e}.sid-mid{color:#e67700}.sid-bad{color:#c92a2a;font-weight:600}"
@@ -184,7 +185,8 @@ def coefficient_table_html(result, ship) -> str:
             eq_now = r["equation"]
             e = result.equation(eq_now)
             r2 = "–" if e.r2 is None else f"{e.r2:.6f}"
-            out.append(f"<tr class='eq'><td colspan='{len(head)}'>{ {'X': 'Surge force X', 'Y': 'Sway force Y', 'N': 'Yaw moment N'}[eq_now]}"
+            eq_title = {'X': 'Surge force X', 'Y': 'Sway force Y', 'N': 'Yaw moment N'}[eq_now]
+            out.append(f"<tr class='eq'><td colspan='{len(head)}'>{eq_title}"
                        f" <span class='u'>— rank {e.rank}/{len(e.names)}, R² = {r2}</span></td></tr>")
         mark = (" <span title='part of an unresolved direction (see SVD tab)' style='color:#e67700'>⚠</span>"
                 if r["unresolved"] else "")
@@ -351,7 +353,7 @@ def time_series_figure(ref_df, pred_df, ref_name="reference", pred_name="predict
             y = (np.unwrap(y) if col == C.PSI else y) * k
             traces.append(dict(type="scatter", **_x(t), y=_f32(y), mode="lines", name=name, legendgroup=name, showlegend=(i == 0),
                                      line=dict(color=color, width=1.6, dash=dash), xaxis=f"x{ax}", yaxis=f"y{ax}",
-                                     uid=f"{col}-{name[:4]}", hovertemplate=f"%{{y:.4g}}"))
+                                     uid=f"{col}-{name[:4]}", hovertemplate="%{y:.4g}"))
     lay = _base_layout("Time series — reference vs prediction", **lay)
     lay["margin"] = dict(l=62, r=12, t=48, b=40)
     return _fig(traces, lay)

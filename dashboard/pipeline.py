@@ -12,20 +12,19 @@ import math
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import pandas as pd
 
 from shipid.engine import columns as C
-from shipid.engine.regression.decompose import decompose
 from shipid.engine.errors import InputError
-from shipid.engine.regression import FitSettings, default_h, fit, regression_data
 from shipid.engine.kinematics import track_kinematics
 from shipid.engine.metrics import track_metrics
-from shipid.engine.sim import FittedModel, replay_schedule
-from shipid.engine.ship import Ship
-from shipid.engine.sim import Acceleration, TurningCircle, ZigZag, simulate
+from shipid.engine.regression import FitSettings, default_h, fit, regression_data
+from shipid.engine.regression.decompose import decompose
 from shipid.engine.regression.terms import TermSet, preset
+from shipid.engine.ship import Ship
+from shipid.engine.sim import Acceleration, FittedModel, TurningCircle, ZigZag, replay_schedule, simulate
 from shipid.engine.track import Track
 
 EQS = ("X", "Y", "N")

@@ -22,10 +22,10 @@ from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 
-from shipid.engine.io.coeffile import to_csv, to_json
 from shipid.engine.errors import InputError
-from shipid.engine.kinematics import track_kinematics
 from shipid.engine.io import load_track
+from shipid.engine.io.coeffile import to_csv, to_json
+from shipid.engine.kinematics import track_kinematics
 from shipid.engine.track import Track
 
 from .controls import Controls

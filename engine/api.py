@@ -48,7 +48,8 @@ def load_ship(spec: "str | Path | Ship") -> "Ship":
     >>> round(shipid.load_ship("kvlcc2_l7").L, 3)      # 320 m / 45.714
     7.0
     """
-    from .ship import Ship, load_ship as _load
+    from .ship import Ship
+    from .ship import load_ship as _load
 
     return spec if isinstance(spec, Ship) else _load(str(spec))
 
@@ -160,7 +161,8 @@ def simulate(ship: "str | Ship", manoeuvre="turning", **kw) -> "SimResult":
     >>> run.diverged
     False
     """
-    from .sim import simulate as _simulate, standard_manoeuvre
+    from .sim import simulate as _simulate
+    from .sim import standard_manoeuvre
 
     man = standard_manoeuvre(manoeuvre) if isinstance(manoeuvre, str) else manoeuvre
     return _simulate(load_ship(ship), man, **kw)
@@ -228,7 +230,8 @@ def fit(tracks: "Track | Sequence[Track]", ship: "str | Ship | None" = None, ter
     """
     from dataclasses import replace
 
-    from .regression import FitResult, FitSettings, fit as _fit, term_set
+    from .regression import FitResult, FitSettings, term_set
+    from .regression import fit as _fit
     from .ship import resolve_ship
     from .track import Track
 
@@ -262,7 +265,8 @@ def predict(coefficients: "FitResult | str | Path", manoeuvre="turning", *, ship
     >>> shipid.predict(res, shipid.TurningCircle(35, "port")).diverged
     False
     """
-    from .sim import predict as _predict, standard_manoeuvre
+    from .sim import predict as _predict
+    from .sim import standard_manoeuvre
 
     res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
     s = _ship_of(res, ship)

@@ -5,6 +5,7 @@ are written in degrees (``psi_deg``, ``delta_deg``, ``r_degps``, ``rdot_degps2``
 column is written as is.  Frames and signs: docs/conventions.md#earth-and-body-frames (x north, y east, psi clockwise from north,
 body x forward / y starboard, origin midship; positive rudder turns to starboard).
 """
+import math as _math
 
 T = "t_s"
 X = "x_m"
@@ -32,8 +33,6 @@ REQUIRED = (T, X, Y, PSI, DELTA, N_PROP)
 STATE = (X, Y, PSI, U, V, R)
 
 # SI column -> (file column, factor from SI to file unit)
-import math as _math
-
 _DEG = 180.0 / _math.pi
 TO_FILE = {
     PSI: ("psi_deg", _DEG),

@@ -2,8 +2,9 @@
 
 Works on a track DataFrame with the SI columns ``t_s, x_m, y_m, psi_rad, delta_rad``
 (engine/columns.py), simulated or measured and noisy.  Computation is SI; results carry their unit in
-the name (``_m``, ``_s``, ``_deg``, ``_L`` = in ship lengths).  Frames and signs: docs/conventions.md#earth-and-body-frames (x north,
-y east, psi clockwise from north; positive rudder and positive heading change = to starboard).
+the name (``_m``, ``_s``, ``_deg``, ``_L`` = in ship lengths).  Frames and signs:
+docs/conventions.md#earth-and-body-frames (x north, y east, psi clockwise from north; positive rudder
+and positive heading change = to starboard).
 
 Definitions (docs/manoeuvres.md#how-the-figures-are-measured), shared by every figure below:
 

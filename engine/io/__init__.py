@@ -18,10 +18,11 @@ from .location import fail as _fail
 from .manifest import read_manifest, tracks_in_dir, write_manifest
 from .mapped import ColumnMapping, ColumnSpec, latlon_to_local, load_mapped, load_mapped_segments
 from .shipid_csv import read_track, sidecar_path, write_track
+from .simman import HSVA_RE as _HSVA_RE
+from .simman import MARIN_RE as _MARIN_RE
 from .simman import SIMMAN_SCALE, parse_simman_name, quantum_3sig
 from .simman_hsva import load_hsva
 from .simman_marin import load_marin
-from .simman import HSVA_RE as _HSVA_RE, MARIN_RE as _MARIN_RE
 
 #: track file formats (``auto`` detects the others)
 FORMATS = ("auto", "shipid", "simman-hsva", "simman-marin", "mapped")

@@ -11,15 +11,15 @@ import csv
 import io
 import json
 import math
-from dataclasses import asdict, fields
+from dataclasses import fields
 from pathlib import Path
 
 from ..errors import InputError
-from .output import write_text
 from ..regression.fit import FitResult
 from ..regression.settings import FitSettings
 from ..regression.solve import EquationFit, Unresolved
 from ..regression.terms import TermSet, parse_term, si_unit
+from .output import write_text
 
 SCHEMA = "shipid.coefficients"
 VERSION = 1

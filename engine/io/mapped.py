@@ -14,7 +14,8 @@ from .. import columns as C
 from ..errors import InputError
 from ..track import Track, TrackMeta
 from .location import fail as _fail
-from .text import check_ascii as _check_ascii, read_lines
+from .text import check_ascii as _check_ascii
+from .text import read_lines
 from .timebase import check_times, uniform_or_resample
 
 _DEG = math.pi / 180.0

@@ -15,11 +15,10 @@ import numpy as np
 import pandas as pd
 
 from .. import columns as C
-from ..errors import InputError
 from ..track import Track, TrackMeta
 from .location import fail as _loc_fail
 from .output import write_text
-from .text import check_ascii, read_file_bytes, read_text
+from .text import check_ascii, read_text
 
 TRACK_SCHEMA = "shipid.track/1"
 SIDECAR_SUFFIX = ".meta.json"

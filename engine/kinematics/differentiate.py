@@ -309,7 +309,7 @@ def savgol(a, window, polyorder):
         raise InputError(f"savgol polyorder must be a non-negative integer, got {polyorder!r}")
     if polyorder >= window:
         raise InputError(f"savgol polyorder {polyorder} must be smaller than the window {window}")
-    from scipy.signal import savgol_filter   # lazy: scipy.signal costs ~0.4 s to import
+    from scipy.signal import savgol_filter  # lazy: scipy.signal costs ~0.4 s to import
 
     return savgol_filter(a, window, int(polyorder), mode="interp")
 

@@ -50,7 +50,7 @@ def known_forces(kin: pd.DataFrame, ship: Ship, mode: str, where: str = "track")
         raise InputError(f"{where}: column n_rps is negative ({n[i]:g} rps at t = {kin[C.T].iloc[i]:g} s): the "
                          f"MMG K_T polynomial is for forward thrust only (no four-quadrant propeller model); "
                          f"cut the astern part of the track or supply known forces (X_N, Y_N, N_Nm)")
-    from ..sim.models import MMGModel     # lazy: the simulator (numba) is not needed to read data
+    from ..sim.models import MMGModel  # lazy: the simulator (numba) is not needed to read data
 
     X_P, X_R, Y_R, N_R, _ = MMGModel(ship).propeller_rudder(
         kin[C.U].to_numpy(), kin[C.V].to_numpy(), kin[C.R].to_numpy(), kin[C.DELTA].to_numpy(),

@@ -214,8 +214,9 @@ def mmg_equivalent(ship: Ship) -> dict[str, float]:
     """Primed coefficients of the polynomial terms that the MMG model of the ship implies.
 
     At small drift u ~ U, so Yuv' ~ Y'v etc.; the added-mass terms of the MMG equations that the
-    regression moves to the hull side give Xvr' = X'vr + m'_y and Yur' = Y'r - m'_x (docs/identification.md#absorbed-added-mass-terms),
-    Xudot' = -m'_x, Yvdot' = -m'_y, Nrdot' = -J'_z, Xuu' = -R0', Xvv' = X'vv - R0' (from U^2 = u^2 + v^2).
+    regression moves to the hull side give Xvr' = X'vr + m'_y and Yur' = Y'r - m'_x
+    (docs/identification.md#absorbed-added-mass-terms), Xudot' = -m'_x, Yvdot' = -m'_y, Nrdot' = -J'_z,
+    Xuu' = -R0', Xvv' = X'vv - R0' (from U^2 = u^2 + v^2).
     These are first-order equivalents for comparison tables, not exact identities.
     """
     h = ship.hull

@@ -3,10 +3,11 @@ a `Ship`; every problem names the file, section and field."""
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
+
+import tomllib
 
 from ..errors import InputError
 from .params import HullMMG, Mass, Particulars, Propeller, Rudder, Ship

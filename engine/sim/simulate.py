@@ -10,7 +10,7 @@ of being limited by the step size (docs/manoeuvres.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -21,7 +21,6 @@ from ..ship import Ship
 from ..track import Track, TrackMeta
 from . import kernel as K
 from .models import FittedModel, MMGModel, trim_rps
-
 
 # ------------------------------------------------------------------------------ manoeuvres
 
