@@ -336,6 +336,20 @@ def test_mapped_latlon_knots_ms_iso(tmp_path):
     assert tr.meta.get("positions").startswith("lat/lon")
 
 
+def test_mapped_decimal_comma_applies_to_time_too(tmp_path):
+    """A European log: ';' delimiter, decimal commas everywhere, time in s with a fractional part
+    (0,25 s steps).  Before, the time column was parsed with '.' only and the file was refused."""
+    t = np.arange(0, 30.0, 0.25)
+    rows = [f"{a:.2f};{4.0 * a:.3f};{1.0 * a:.3f};{0.5:.1f};{2.0:.1f};{1.25:.2f}".replace(".", ",") for a in t]
+    p = tmp_path / "eu.csv"
+    p.write_text("\n".join(["zeit;x;y;kurs;ruder;n"] + rows) + "\n", encoding="utf-8")
+    m = ColumnMapping(t=ColumnSpec("zeit", "s"), x=ColumnSpec("x", "m"), y=ColumnSpec("y", "m"),
+                      psi=ColumnSpec("kurs", "deg"), delta=ColumnSpec("ruder", "deg"), n=ColumnSpec("n", "rps"),
+                      delimiter=";", decimal=",")
+    d = load_mapped(p, m).data
+    assert np.allclose(d[C.T], t) and np.allclose(d[C.X], 4.0 * t) and d[C.N_PROP].iloc[0] == 1.25
+
+
 def _marin_like(path, track, drop_row=None):
     """Write a track in the MARIN layout with 3 significant digits (positive rudder to port)."""
     d = track.data
