@@ -549,3 +549,16 @@ def test_display_name():
     assert display_name("Xrvu", "plain") == "X_rvu"
     with pytest.raises(InputError):
         display_name("Xuu", "fancy")
+
+
+def test_named_extensions_of_a_preset():
+    """'lar35+Yuu,Nuu' instead of typing 37 names; '-' removes, matched by product; errors name the set."""
+    from shipid.engine.regression import term_set
+
+    ext = term_set("lar35+Yuu,Nuu")
+    assert ext.names == T.LAR35 + ("Yuu", "Nuu") and ext.name == "lar35+Yuu,Nuu"
+    trimmed = term_set("lar35+Yuu-Xuuu,Xvur")                 # Xvur is lar35's Xrvu by product
+    assert "Xuuu" not in trimmed and "Xrvu" not in trimmed and "Yuu" in trimmed and len(trimmed) == 34
+    for bad, needle in (("lar35+", "nothing after"), ("lar35+Xuu", "already in the set"), ("lar35-Yuu", "not in term set")):
+        with pytest.raises(InputError, match=needle):
+            term_set(bad)

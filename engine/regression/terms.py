@@ -539,9 +539,10 @@ __all__ = [
 
 
 def term_set(spec, exclude=()) -> TermSet:
-    """The coefficient set a user names: a TermSet, a preset name (lar35, taylor3, linear), the path
-    of a text file of names, or names separated by commas; minus the coefficients in `exclude`
-    (names or comma-separated strings, matched by product)."""
+    """The coefficient set a user names: a TermSet; a preset name (lar35, taylor3, linear); a preset
+    extended or trimmed by names, ``"lar35+Yuu,Nuu"`` or ``"lar35+Yuu,Nuu-Xuuu"``; the path of a text
+    file of names; or names separated by commas.  Minus the coefficients in `exclude` (names or
+    comma-separated strings, matched by product)."""
     if isinstance(spec, TermSet):
         ts = spec
     elif not isinstance(spec, str) or not spec.strip():
@@ -550,9 +551,31 @@ def term_set(spec, exclude=()) -> TermSet:
         ts = preset(spec)
     elif Path(spec).is_file():
         ts = TermSet.from_file(spec)
+    elif re.match(r"^\s*[A-Za-z0-9_]+\s*[+-]", spec) and re.split(r"[+-]", spec, maxsplit=1)[0].strip().lower() in PRESETS:
+        ts = _extended(spec)
     else:
         ts = TermSet.from_names(spec, name="custom")
     if isinstance(exclude, str):
         exclude = [exclude]
     drop = [n for e in exclude for n in str(e).split(",") if n.strip()]
     return ts.without([n.strip() for n in drop]) if drop else ts
+
+
+def _extended(spec: str) -> TermSet:
+    """'lar35+Yuu,Nuu-Xuuu': a preset plus (+) and minus (-) comma-separated names, left to right."""
+    parts = re.split(r"([+-])", spec.replace(" ", ""))
+    ts = preset(parts[0])
+    for op, names in zip(parts[1::2], parts[2::2]):
+        items = [n for n in names.split(",") if n]
+        if not items:
+            raise InputError(f"coefficient set {spec!r}: nothing after '{op}'")
+        if op == "+":
+            have = {t.key for t in ts.terms}
+            new = [parse_term(n) for n in items]
+            dup = [t.name for t in new if t.key in have]
+            if dup:
+                raise InputError(f"coefficient set {spec!r}: {', '.join(dup)} already in the set")
+            ts = TermSet(ts.name, ts.terms + tuple(new))
+        else:
+            ts = ts.without(items)
+    return TermSet(spec.replace(" ", ""), ts.terms)
