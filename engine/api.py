@@ -85,7 +85,9 @@ def read_track(path: "str | Path", format: str = "auto", mapping=None) -> "Track
 
 
 def read_tracks(*paths: "str | Path", format: str = "auto", mapping=None) -> "list[Track]":
-    """Read several track files and/or folders (a folder: its ``manifest.json`` or every ``*.csv``).
+    """Read several track files and/or folders (a folder: the files its ``manifest.json`` lists, or
+    every track file in it -- shipid CSV, SIMMAN .dat, logs with the mapping -- others skipped with a
+    notice).
 
     Examples
     --------
@@ -93,15 +95,9 @@ def read_tracks(*paths: "str | Path", format: str = "auto", mapping=None) -> "li
     >>> [t.name for t in shipid.read_tracks(shipid.sample_tracks_dir())][:2]
     ['acceleration', 'zigzag_10_10_starboard']
     """
-    from .io import load_track, tracks_in_dir
+    from .io import expand_track_paths
 
-    out = []
-    for p in paths:
-        if Path(p).is_dir():
-            out.extend(tracks_in_dir(p))
-        else:
-            out.append(load_track(p, format=format, mapping=mapping))
-    return out
+    return expand_track_paths(paths, format=format, mapping=mapping)
 
 
 def write_track(track: "Track", path: "str | Path", *, overwrite: bool = False) -> Path:

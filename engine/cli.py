@@ -101,9 +101,9 @@ def _manoeuvre(args):
 
 
 def _load_tracks(paths, fmt, mapping=None):
-    from .io import load_track
+    from .io import expand_track_paths
 
-    return [load_track(p, format=fmt, mapping=mapping) for p in paths]
+    return expand_track_paths(paths, format=fmt, mapping=mapping)
 
 
 def _finish_run(res, args, what: str) -> int:
@@ -256,7 +256,7 @@ def build_parser():
     sm.set_defaults(func=cmd_samples)
 
     f = sub.add_parser("fit", help="identify coefficients from tracks")
-    f.add_argument("tracks", nargs="+", metavar="TRACK.csv")
+    f.add_argument("tracks", nargs="+", metavar="TRACK", help="track files and/or folders of tracks")
     f.add_argument("--ship", default=None, help="ship preset or TOML path (default: the tracks', else kvlcc2)")
     f.add_argument("--set", default="lar35", help="preset (lar35, taylor3, linear), a file, or NAME,NAME,...")
     f.add_argument("--exclude", action="append", default=[], metavar="NAME", help="switch off coefficients")

@@ -308,3 +308,33 @@ def test_tracks_in_dir_errors(tmp_path):
     sidecar_path(tmp_path / "b.csv").write_text(json.dumps({"name": "a"}))
     with pytest.raises(InputError, match=r"b\.csv: track name 'a' is also used by a\.csv"):
         tracks_in_dir(tmp_path)
+
+
+def test_folder_skips_files_that_are_not_tracks_with_a_notice(tmp_path):
+    """A folder as users have it: a track, an open-water table (CSV without t_s), a README.  The
+    track is read, the others are skipped with a notice naming each file; a broken track is an
+    error, never skipped; a folder with nothing to read says what it looked for."""
+    import shutil
+    import warnings
+
+    from conftest import SAMPLES
+    from shipid.engine.errors import ShipidWarning
+
+    for f in ("zigzag_10_10_starboard.csv", "zigzag_10_10_starboard.meta.json"):
+        shutil.copy(SAMPLES / f, tmp_path / f)
+    (tmp_path / "open_water.csv").write_text("J,KT,KQ\n0.1,0.3,0.04\n")
+    (tmp_path / "README.md").write_text("data\n")
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        tracks = tracks_in_dir(tmp_path)
+    assert [t.name for t in tracks] == ["zigzag_10_10_starboard"]
+    notes = [str(x.message) for x in w if issubclass(x.category, ShipidWarning)]
+    assert len(notes) == 1 and "open_water.csv" in notes[0] and "t_s" in notes[0]
+    (tmp_path / "broken.csv").write_text(HEADER + "\n" + GOOD_ROWS[0] + "\n0.5,x,0,0,0,1.75\n")
+    with pytest.raises(InputError, match="broken.csv"):
+        tracks_in_dir(tmp_path)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "notes.txt").write_text("nothing\n")
+    with pytest.raises(InputError, match="contains no track files"):
+        tracks_in_dir(empty)

@@ -39,34 +39,6 @@ def read_manifest(directory) -> dict | None:
     return {"description": raw.get("description", ""), "files": files, "tracks": tracks}
 
 
-def tracks_in_dir(directory) -> list[Track]:
-    """All tracks of a directory: the files listed in ``manifest.json`` in its order, or else every
-    ``*.csv`` sorted by file name."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        _fail(directory, "track directory not found" if not directory.exists() else "is not a directory")
-    manifest = read_manifest(directory)
-    if manifest is not None:
-        paths = []
-        for f in manifest["files"]:
-            p = directory / f
-            if not p.is_file():
-                _fail(directory / MANIFEST_NAME, f"lists '{f}', which does not exist in {directory}")
-            paths.append(p)
-    else:
-        paths = sorted(p for p in directory.glob("*.csv") if p.is_file())
-        if not paths:
-            _fail(directory, "contains no *.csv track files")
-    tracks, names = [], {}
-    for p in paths:
-        tr = read_track(p)
-        if tr.name in names:
-            _fail(p, f"track name '{tr.name}' is also used by {names[tr.name]}; names must be unique")
-        names[tr.name] = p.name
-        tracks.append(tr)
-    return tracks
-
-
 def write_manifest(directory, tracks, description: str, overwrite: bool = False) -> Path:
     """Write ``directory/manifest.json`` listing the track files (in the given order) with their
     metadata.  ``tracks`` holds Track objects (file ``<name>.csv``, as written by
