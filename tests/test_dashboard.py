@@ -324,11 +324,8 @@ def test_imo_table_shows_divergence():
     assert "206.0 s" in html and "non-finite state" in html
 
 
-def test_upload_port_convention_and_simman_file(session, tmp_path):
-    """A CSV written in the port-positive convention (no sidecar) is negated when the user says so;
-    a SIMMAN HSVA file is recognised by the engine loader (skipped without ../shared/data)."""
-    from conftest import SHARED_DATA
-
+def test_upload_port_convention(session, tmp_path):
+    """A CSV written in the port-positive convention (no sidecar) is negated when the user says so."""
     tr = session.tracks["zigzag_20_20_starboard"]
     df = tr.data.copy()
     df["delta_rad"] = -df["delta_rad"]                       # as a port-positive log would store it
@@ -338,7 +335,17 @@ def test_upload_port_convention_and_simman_file(session, tmp_path):
     name = session.add_upload("portlog.csv", path.read_bytes(), rudder_sign="port")
     assert name == "portlog"
     np.testing.assert_allclose(session.tracks[name].data["delta_rad"], tr.data["delta_rad"])
+
+
+@pytest.mark.shared_data
+def test_upload_simman_hsva_file(session):
+    """A SIMMAN HSVA file uploaded to the dashboard is recognised by the engine loader as a zig-zag.
+    Needs ../shared/data: skipped, with the reason shown, when that file is absent (never a silent pass)."""
+    from conftest import SHARED_DATA
+
     hsva = SHARED_DATA / "HSVA_CPMC_KVLCC2_Z_10_10_P.dat"
-    if hsva.is_file():
-        n2 = session.add_upload(hsva.name, hsva.read_bytes())
-        assert n2 is not None and session.tracks[n2].meta.manoeuvre == "zigzag"
+    if not hsva.is_file():
+        pytest.skip(f"shared data file {hsva} not found")
+    n2 = session.add_upload(hsva.name, hsva.read_bytes())
+    assert n2 is not None and session.tracks[n2].meta.manoeuvre == "zigzag"
+    assert n2 in session.tracks and len(session.tracks[n2].data) > 100

@@ -60,10 +60,9 @@ import pytest
 from shipid.engine import columns as C
 from shipid.engine.analytic import THESIS_CASES, THESIS_MASS_KG, THESIS_U0_MPS
 from shipid.engine.regression import FitSettings, fit, regression_data, solve_equation
-from shipid.engine.sim import FittedModel
-from shipid.engine.ship import load_ship
-from shipid.engine.sim import Schedule, simulate
 from shipid.engine.regression.terms import TermSet, regressor
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import FittedModel, Schedule, simulate
 from shipid.engine.track import Track
 
 # ================================================================================================
@@ -691,12 +690,22 @@ def test_coupled_3dof_in_character_of_tables_7_16_7_17(table):
     ratio = (c["Xudot"] - true["Xudot"]) / (c["Xvr"] - true["Xvr"])
     out = THESIS_7_16_OUT if table == "7.16" else THESIS_7_17_OUT
     thesis_ratio = (out["Xudot"] - true["Xudot"]) / (out["Xvr"] - true["Xvr"])
-    print(f"  dXudot/dXvr ours {ratio:.3f}, thesis {thesis_ratio:.3f}")
-    assert -1.5 <= ratio <= -0.67 and -1.5 <= thesis_ratio <= -0.67
+    # Xudot and Xvr have the same primed factor 1/(1/2 rho L^2 d) (Xvr: a = b = 1), so the dimensional
+    # ratio of the direction's components is the ratio of its primed weights.
+    dir_x = top["Xudot"] / top["Xvr"]
+    print(f"  dXudot/dXvr ours {ratio:.3f}, thesis {thesis_ratio:.3f}, weakest direction {dir_x:.3f}")
+    assert -1.5 <= ratio <= -0.67
+    # The thesis' errors lie along the weakest direction our SVD finds on this track: their ratio is
+    # the direction's (observed 1.5 % and 4.5 % apart; tolerance 10 %: the direction also has
+    # components ~0.15 on Xvv and Xuu, which the thesis' tiny Xvv/Xuu errors do not follow).
+    assert thesis_ratio == pytest.approx(dir_x, rel=0.10)
     # the thesis' large Yvdot / Yur errors lie on the weakest Y direction, (1, 1): v' ~ -u r
+    # (Yvdot and Yur also share the primed factor 1/(1/2 rho L^2 d)); the direction has no third
+    # component above 0.05, so the match is tight: observed 0.3 % and 0.1 %, tolerance 2 %.
     thesis_y = (out["Yvdot"] - true["Yvdot"]) / (out["Yur"] - true["Yur"])
-    print(f"  thesis dYvdot/dYur {thesis_y:.4f}")
-    assert 0.9 <= thesis_y <= 1.1
+    dir_y = top_y["Yvdot"] / top_y["Yur"]
+    print(f"  thesis dYvdot/dYur {thesis_y:.4f}, weakest direction {dir_y:.4f}")
+    assert thesis_y == pytest.approx(dir_y, rel=0.02)
     assert 1.0 < abs(err["Xudot"]) < 20.0
     poor = {"Xudot", "Xvr"} | ({"Xrr", "Yur", "Yvdot"} if table == "7.16" else set())
     for k in true:
