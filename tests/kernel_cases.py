@@ -9,8 +9,7 @@ import numpy as np
 
 from shipid.engine import columns as C
 from shipid.engine.ship import load_ship
-from shipid.engine.sim import (Acceleration, FittedModel, HarmonicForce, MMGModel, Schedule, TurningCircle, ZigZag,
-                               simulate)
+from shipid.engine.sim import Acceleration, FittedModel, HarmonicForce, MMGModel, Schedule, TurningCircle, ZigZag, simulate
 
 HERE = Path(__file__).resolve().parent
 #: two differently proportioned ships (KVLCC2 tanker; a slender synthetic ferry, CG aft of midship)

@@ -14,16 +14,15 @@ import pytest
 
 viser = pytest.importorskip("viser")
 
-from shipid.engine.io.coeffile import from_dict
-from shipid.engine.sim import SimResult
-from shipid.engine.regression.terms import display_name
-from shipid.engine.track import Track
-from shipid.engine.io import write_track
-
 from shipid.dashboard import app as app_mod
 from shipid.dashboard import figures as F
 from shipid.dashboard import scene as S
 from shipid.dashboard.app import Dashboard, load_inputs
+from shipid.engine.io import write_track
+from shipid.engine.io.coeffile import from_dict
+from shipid.engine.regression.terms import display_name
+from shipid.engine.sim import SimResult
+from shipid.engine.track import Track
 
 
 def free_port() -> int:

@@ -7,21 +7,19 @@ import json
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
-
 from conftest import SAMPLES
+
 from shipid.engine import columns as C
-from shipid.engine.io.coeffile import from_dict, load_fit, save_fit, to_csv, to_dict, to_json
 from shipid.engine.errors import InputError
-from shipid.engine.regression import FitSettings, fit, reference_primed, regression_data, solve_equation
-from shipid.engine.metrics import track_metrics
-from shipid.engine.sim import predict
-from shipid.engine.ship import load_ship
-from shipid.engine.sim import TurningCircle, ZigZag, simulate
-from shipid.engine.regression.terms import TermSet, preset
-from shipid.engine.track import Track, TrackMeta
 from shipid.engine.io import tracks_in_dir
+from shipid.engine.io.coeffile import from_dict, load_fit, save_fit, to_csv, to_json
+from shipid.engine.metrics import track_metrics
+from shipid.engine.regression import FitSettings, fit, reference_primed, regression_data, solve_equation
+from shipid.engine.regression.terms import TermSet, preset
+from shipid.engine.ship import load_ship
+from shipid.engine.sim import TurningCircle, ZigZag, predict, simulate
+from shipid.engine.track import Track, TrackMeta
 
 FOUR = ["acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard", "turning_35_starboard"]
 

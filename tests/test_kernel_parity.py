@@ -14,10 +14,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import kernel_cases
 import numpy as np
 import pytest
 
-import kernel_cases
 from shipid.engine.sim import _jit, kernel, params
 
 HERE = Path(__file__).resolve().parent

@@ -14,7 +14,19 @@ from scipy.integrate import solve_ivp
 from shipid.engine import columns as C
 from shipid.engine.analytic import THESIS_CASES, StraightLineCase
 from shipid.engine.errors import InputError
-from shipid.engine.kinematics import (MIN_SAMPLES, FilterSpec, body_kinematics, moving_average, order_estimate, parse_filter, resample_uniform, richardson_first, richardson_second, savgol, track_kinematics)
+from shipid.engine.kinematics import (
+    MIN_SAMPLES,
+    FilterSpec,
+    body_kinematics,
+    moving_average,
+    order_estimate,
+    parse_filter,
+    resample_uniform,
+    richardson_first,
+    richardson_second,
+    savgol,
+    track_kinematics,
+)
 from shipid.engine.track import Track, TrackMeta
 
 EPS = np.finfo(float).eps

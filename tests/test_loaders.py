@@ -9,12 +9,22 @@ import pytest
 
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
-from shipid.engine.io import (ColumnMapping, ColumnSpec, detect_format, latlon_to_local, load_hsva, load_mapped, load_mapped_segments, load_marin, load_track, quantum_3sig)
-from shipid.engine.track import froude_scale_track
+from shipid.engine.io import (
+    ColumnMapping,
+    ColumnSpec,
+    detect_format,
+    latlon_to_local,
+    load_hsva,
+    load_mapped,
+    load_mapped_segments,
+    load_marin,
+    load_track,
+    quantum_3sig,
+    write_track,
+)
 from shipid.engine.metrics import track_metrics
 from shipid.engine.ship import load_ship
-from shipid.engine.track import Track, TrackMeta
-from shipid.engine.io import write_track
+from shipid.engine.track import Track, TrackMeta, froude_scale_track
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "kvlcc2_simman2008"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="SIMMAN 2008 data folder not present")
@@ -183,7 +193,7 @@ def test_duplicate_time_stamps_hsva(tmp_path):
 def test_gap_hsva(tmp_path):
     p = tmp_path / "HSVA_CPMC_KVLCC2_Z_10_10_S.dat"
     p.write_bytes(_hsva_text(drop={10, 11, 12}).encode("cp1252"))
-    msg = _raises(lambda: load_hsva(p), "gap of 0.2 s", "t = 0.45 s on line 14", "t = 0.65 s",
+    _raises(lambda: load_hsva(p), "gap of 0.2 s", "t = 0.45 s on line 14", "t = 0.65 s",
                   "max_gap_s = 0.075", "line 15")
     tr = load_hsva(p, max_gap_s=0.25)                  # bridged when allowed: uniform again
     assert np.allclose(np.diff(tr.data[C.T]), 0.05) and tr.meta.get("resampled") is True

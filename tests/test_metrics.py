@@ -9,7 +9,17 @@ from scipy.optimize import brentq
 
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
-from shipid.engine.metrics import (InitialTurning, fit_circle, imo_check, initial_turning_distance, rudder_execute_time, track_metrics, turning_metrics, zigzag_10_limits, zigzag_metrics)
+from shipid.engine.metrics import (
+    InitialTurning,
+    fit_circle,
+    imo_check,
+    initial_turning_distance,
+    rudder_execute_time,
+    track_metrics,
+    turning_metrics,
+    zigzag_10_limits,
+    zigzag_metrics,
+)
 from shipid.engine.track import Track, TrackMeta
 
 D2R = math.pi / 180.0

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from shipid.engine.sim import MMGModel, trim_rps
 from shipid.engine.ship import load_ship
+from shipid.engine.sim import MMGModel, trim_rps
 
 
 @pytest.fixture(scope="module")

@@ -7,12 +7,18 @@ import pytest
 
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
-from shipid.engine.regression import FitSettings, regression_data
 from shipid.engine.kinematics import body_kinematics
+from shipid.engine.kinematics.smoothing import (
+    diff_noise_sigma,
+    rts_smooth,
+    smoothed_kinematics,
+    smoothed_regression_data,
+    smoothed_track_kinematics,
+)
 from shipid.engine.noise import DGPS, RTK, NoiseModel
+from shipid.engine.regression import FitSettings, regression_data
 from shipid.engine.ship import load_ship
 from shipid.engine.sim import ZigZag, simulate
-from shipid.engine.kinematics.smoothing import (diff_noise_sigma, rts_smooth, smoothed_kinematics, smoothed_regression_data, smoothed_track_kinematics)
 
 KIN = (C.U, C.V, C.R, C.UDOT, C.VDOT, C.RDOT)
 

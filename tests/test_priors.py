@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from shipid.engine.ship.priors import (added_mass_priors, clarke_primed, mmg_primed_priors, surge_added_mass_brix)
 from shipid.engine.ship import load_ship
+from shipid.engine.ship.priors import added_mass_priors, clarke_primed, mmg_primed_priors, surge_added_mass_brix
 
 
 def test_clarke_kvlcc2_values():

@@ -1,7 +1,7 @@
 """sample_tracks/ is what `shipid samples` produces (deterministic regeneration)."""
 import numpy as np
-
 from conftest import SAMPLES
+
 from shipid.engine.io import read_manifest, read_track
 
 

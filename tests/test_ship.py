@@ -27,6 +27,7 @@ def test_l7_is_froude_scaled():
 
 def _doc():
     import tomllib
+
     from shipid.engine.ship import preset_toml
     return tomllib.loads(preset_toml("kvlcc2"))
 

@@ -2,7 +2,6 @@
 
 The analytic integrator orders (thesis Table 5.1) are in test_verification_thesis.py.
 """
-import math
 
 import numpy as np
 import pytest
@@ -10,9 +9,8 @@ import pytest
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
 from shipid.engine.metrics import track_metrics
-from shipid.engine.sim import FittedModel
 from shipid.engine.ship import load_ship
-from shipid.engine.sim import Schedule, TurningCircle, ZigZag, default_dt, simulate
+from shipid.engine.sim import FittedModel, Schedule, TurningCircle, ZigZag, default_dt, simulate
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,16 @@ import pytest
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
 from shipid.engine.regression import terms as T
-from shipid.engine.regression.terms import (TermSet, dimensional_value, display_name, nondimensional_factor, parse_term, preset, regressor, regressor_matrix)
+from shipid.engine.regression.terms import (
+    TermSet,
+    dimensional_value,
+    display_name,
+    nondimensional_factor,
+    parse_term,
+    preset,
+    regressor,
+    regressor_matrix,
+)
 
 # Thesis Table K.1
 RHO, L, D, U = 1025.0, 320.0, 20.8, 7.97382
@@ -302,7 +311,8 @@ def _random_state(rng, n=7):
 
 
 def _primed_product(name, kin, L_, U_):
-    """Π(primed factors), with the primes computed here from the docs/conventions.md#non-dimensional-values rule (not the module)."""
+    """Π(primed factors), with the primes computed here from the rule of
+    docs/conventions.md#non-dimensional-values (not the module)."""
     scale = {"u": U_, "v": U_, "r": U_ / L_,
              "udot": U_ ** 2 / L_, "vdot": U_ ** 2 / L_, "rdot": U_ ** 2 / L_ ** 2}
     col = {"u": C.U, "v": C.V, "r": C.R, "udot": C.UDOT, "vdot": C.VDOT, "rdot": C.RDOT}
@@ -341,13 +351,13 @@ _FACTOR_DIM = {"u": (0, 1, -1), "v": (0, 1, -1), "r": (0, 0, -1),
 
 def _coefficient_dim(name):
     """Dimension (M, L, T) of a coefficient: [force or moment] / Π[factors]."""
-    m, l, t = (1, 2, -2) if name[0] == "N" else (1, 1, -2)
+    m, ln, t = (1, 2, -2) if name[0] == "N" else (1, 1, -2)
     body = name[1:]
     toks = [body] if body.endswith("dot") else re.findall(r"[uvr]", body.replace("|", ""))
     for tok in toks:
         dm, dl, dt = _FACTOR_DIM[tok]
-        m, l, t = m - dm, l - dl, t - dt
-    return m, l, t
+        m, ln, t = m - dm, ln - dl, t - dt
+    return m, ln, t
 
 
 def test_primed_value_invariant_under_change_of_units():
@@ -357,8 +367,8 @@ def test_primed_value_invariant_under_change_of_units():
         rho, L_, d_, U_ = 1025.0, rng.uniform(3, 400), rng.uniform(0.1, 25), rng.uniform(0.3, 12)
         c = rng.uniform(-1, 1) * 10 ** rng.uniform(-3, 12)
         sM, sL, sT = rng.uniform(0.01, 100, 3)  # 1 kg = sM new mass units, etc.
-        m, l, t = _coefficient_dim(name)
-        c_new = c * sM ** m * sL ** l * sT ** t
+        m, ln, t = _coefficient_dim(name)
+        c_new = c * sM ** m * sL ** ln * sT ** t
         p_old = c * nondimensional_factor(name, rho, L_, d_, U_)
         p_new = c_new * nondimensional_factor(name, rho * sM / sL ** 3, L_ * sL, d_ * sL, U_ * sL / sT)
         assert math.isclose(p_old, p_new, rel_tol=1e-11), name
@@ -369,11 +379,11 @@ def test_froude_scaling():
     mass scales λ³, length λ, time √λ, so c_full / c_model = λ^(3m + l + t/2)."""
     lam = 45.714
     for name in ALL_NAMES:
-        m, l, t = _coefficient_dim(name)
+        m, ln, t = _coefficient_dim(name)
         cp = 0.123
         c_full = dimensional_value(name, cp, RHO, 320.0, 20.8, 7.9739)
         c_model = dimensional_value(name, cp, RHO, 320.0 / lam, 20.8 / lam, 7.9739 / math.sqrt(lam))
-        assert math.isclose(c_full / c_model, lam ** (3 * m + l + t / 2), rel_tol=1e-12), name
+        assert math.isclose(c_full / c_model, lam ** (3 * m + ln + t / 2), rel_tol=1e-12), name
 
 
 def test_design_rule_special_cases():
@@ -430,7 +440,7 @@ def test_appendix_k_formulas(name):
 @pytest.mark.parametrize("name", T.LAR35)
 def test_appendix_k_units(name):
     assert T.si_unit(name) == APPENDIX_K_UNITS[name]
-    m, l, t = _coefficient_dim(name)  # independent check of the corrected units
+    m, ln, t = _coefficient_dim(name)  # independent check of the corrected units
     unit = APPENDIX_K_UNITS[name]
     assert unit.startswith("kg") and m == 1
     num, _, den = unit.partition("/")
@@ -441,7 +451,7 @@ def test_appendix_k_units(name):
             if tok.startswith(sym):
                 tot += int(tok.split("^")[1]) if "^" in tok else 1
         return tot
-    assert powers(num, "m") - powers(den, "m") == l
+    assert powers(num, "m") - powers(den, "m") == ln
     assert powers(num, "s") - powers(den, "s") == t
 
 

@@ -9,8 +9,8 @@ import pytest
 
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
+from shipid.engine.io import read_manifest, read_track, sidecar_path, tracks_in_dir, write_manifest, write_track
 from shipid.engine.track import Track, TrackMeta
-from shipid.engine.io import (read_manifest, read_track, sidecar_path, tracks_in_dir, write_manifest, write_track)
 
 HEADER = "t_s,x_m,y_m,psi_deg,delta_deg,n_rps"
 GOOD_ROWS = ["0.0,0.0,0.0,0.0,0.0,1.75",
@@ -211,7 +211,7 @@ def test_missing_file(tmp_path):
 
 
 def test_semicolon_separated(tmp_path):
-    p = write_csv(tmp_path / "semi.csv", "\n".join(l.replace(",", ";") for l in [HEADER] + GOOD_ROWS))
+    p = write_csv(tmp_path / "semi.csv", "\n".join(line.replace(",", ";") for line in [HEADER] + GOOD_ROWS))
     raises(p, "commas", "line 1")
 
 
@@ -318,6 +318,7 @@ def test_folder_skips_files_that_are_not_tracks_with_a_notice(tmp_path):
     import warnings
 
     from conftest import SAMPLES
+
     from shipid.engine.errors import ShipidWarning
 
     for f in ("zigzag_10_10_starboard.csv", "zigzag_10_10_starboard.meta.json"):
