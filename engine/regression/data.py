@@ -19,24 +19,59 @@ KX, KY, KN = "known_X_N", "known_Y_N", "known_N_Nm"
 TRACK_COL = "track"
 
 
+def sampling_interval(track: Track) -> float | None:
+    """The track's sampling interval in s (median of the time steps), None for fewer than 2 rows."""
+    t = track.data[C.T].to_numpy() if C.T in track.data else np.zeros(0)
+    return float(np.median(np.diff(t))) if t.size > 1 else None
+
+
 def default_h(ship: Ship, tracks: Sequence[Track] = ()) -> float:
-    """1 s at full scale (thesis ch. 7), Froude-scaled to the ship's scale; not finer than the
-    coarsest sampling interval of the tracks (e.g. a 2 s simulated track is differentiated at 2 s)."""
-    h = 1.0 / math.sqrt(ship.scale)
-    for tr in tracks:
-        t = tr.data[C.T].to_numpy() if C.T in tr.data else np.zeros(0)
-        if t.size > 1:
-            h = max(h, float(np.median(np.diff(t))))
-    return h
+    """The default differentiation step in s: 1 s at full scale (thesis ch. 7), Froude-scaled to
+    the ship's scale (h0 = 1/sqrt(scale) s), rounded to the nearest multiple of the tracks' sampling
+    interval -- a multiple of every track's interval, never finer than the coarsest -- so that a
+    default is never refused (e.g. 0.15 s for 20 Hz model-scale data, 2 s for a 2 s simulated track)."""
+    h0 = 1.0 / math.sqrt(ship.scale)
+    steps = [s for s in (sampling_interval(tr) for tr in tracks) if s and s > 0]
+    if not steps:
+        return h0
+    base = max(steps)
+    k0 = max(1, int(round(h0 / base)))
+    for k in sorted(range(1, 4 * k0 + 8), key=lambda k: (abs(k * base - h0), k)):
+        h = float(f"{k * base:.12g}")
+        if all(abs(h / s - round(h / s)) <= 1e-6 for s in steps):
+            return h
+    return base
+
+
+def default_h_rule(ship: Ship, tracks: Sequence[Track] = ()) -> str:
+    """How `default_h` chose its value, in words (printed by the fit and kept in its provenance)."""
+    h0 = 1.0 / math.sqrt(ship.scale)
+    steps = sorted({round(s, 12) for s in (sampling_interval(tr) for tr in tracks) if s})
+    target = "1 s (full scale)" if ship.scale == 1 else f"{h0:.4g} s (1 s full scale, Froude-scaled to 1:{ship.scale:g})"
+    if not steps:
+        return f"default: {target}"
+    return f"default: the multiple of the {', '.join(f'{s:g}' for s in steps)} s sampling nearest to {target}"
 
 
 # ----------------------------------------------------------------------------- regression data
 
+#: what each known-force source means, in words (printed by the fit, kept in its provenance)
+KNOWN_WORDS = {"model": "propeller and rudder models of the ship file on the measured kinematics",
+               "thrust": "measured thrust_N for X_P, rudder model of the ship file",
+               "columns": "the X_N, Y_N, N_Nm columns of the track"}
+
+
+def known_source(kin, mode: str) -> str:
+    """The known-force source a mode means for these data ('auto': columns if present, else model)."""
+    if mode != "auto":
+        return mode
+    return "columns" if all(c in kin.columns for c in (C.FX, C.FY, C.FN)) else "model"
+
+
 def known_forces(kin: pd.DataFrame, ship: Ship, mode: str, where: str = "track") -> pd.DataFrame:
     """Known force columns (KX, KY, KN) on a kinematics table."""
     have_cols = all(c in kin.columns for c in (C.FX, C.FY, C.FN))
-    if mode == "auto":
-        mode = "columns" if have_cols else "model"
+    mode = known_source(kin, mode)
     if mode == "columns":
         if not have_cols:
             raise InputError(f"{where}: known='columns' needs columns X_N, Y_N, N_Nm")
@@ -86,7 +121,7 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
     if weights is not None and len(weights) != len(tracks):
         raise InputError(f"{len(weights)} weights given for {len(tracks)} tracks")
     h = settings.h if settings.h is not None else default_h(ship, tracks)
-    parts = []
+    parts, sources = [], {}
     for i, tr in enumerate(tracks):
         kin = kinematics(tr, h) if kinematics is not None else _kinematics(tr, h, settings.filter)
         if settings.trim_edges:
@@ -95,6 +130,7 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
                 raise InputError(f"track '{tr.name}': {len(kin)} rows at h = {h:g} s, too few to trim {k} at each end")
             kin = kin.iloc[k:-k].reset_index(drop=True)
         kf = known_forces(kin, ship, settings.known, where=f"track '{tr.name}'")
+        sources[tr.name] = known_source(kin, settings.known)
         df = pd.concat([kin, kf], axis=1)
         df[TRACK_COL] = i
         w = 1.0 if weights is None else float(weights[i])
@@ -103,7 +139,9 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
         df["weight"] = w
         parts.append(df)
     out = pd.concat(parts, ignore_index=True)
-    out.attrs.update(h_s=h, filter=settings.filter, tracks=tuple(t.name for t in tracks))
+    out.attrs.update(h_s=h, filter=settings.filter, tracks=tuple(t.name for t in tracks),
+                     h_rule="given" if settings.h is not None else default_h_rule(ship, tracks),
+                     known_sources=tuple(sources.items()))
     return out
 
 

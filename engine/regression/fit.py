@@ -26,7 +26,7 @@ import pandas as pd
 from ..errors import InputError
 from ..ship import Ship, check_ship_for_tracks
 from ..track import Track
-from .data import KN, KX, KY, default_h, regression_data, rigid_body_side
+from .data import KN, KX, KY, default_h, default_h_rule, regression_data, rigid_body_side
 from .settings import FitSettings
 from .solve import EquationFit, solve_equation
 from .terms import TermSet, nondimensional_factor, parse_term, regressor
@@ -87,6 +87,11 @@ class FitResult:
         prov = dict(self.provenance)
         lines = [f"coefficient set '{self.set_name}' for ship '{self.ship}' ({prov.get('rows')} rows, "
                  f"h = {prov.get('h_s'):g} s, x_G terms {'on' if self.xg else 'off'})"]
+        rule = prov.get("h_rule")
+        if rule and rule != "given":
+            lines.append(f"  h: {rule}")
+        if prov.get("known_used"):
+            lines.append(f"  known forces ({prov.get('known')}): {prov['known_used']}")
         nd = dict(self.nondimensional)
         for e in self.equations:
             r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
@@ -110,6 +115,19 @@ class FitResult:
 
     def _repr_html_(self) -> str:
         return f"<p>{self.__repr__()}</p>" + self.to_frame().to_html(float_format=lambda x: f"{x:.6g}")
+
+
+def _known_used(data) -> str:
+    """'model: propeller and rudder models ...' (per track when the tracks differ)."""
+    from .data import KNOWN_WORDS
+
+    src = dict(data.attrs.get("known_sources", ()))
+    kinds = sorted(set(src.values()))
+    if not kinds:
+        return ""
+    if len(kinds) == 1:
+        return f"{kinds[0]} ({KNOWN_WORDS.get(kinds[0], kinds[0])})"
+    return "; ".join(f"{t}: {k}" for t, k in src.items())
 
 
 def nondim_scales(ship: Ship) -> tuple[float, float, float, float]:
@@ -196,9 +214,11 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
         primed[n] = coeffs[n] * nondimensional_factor(parse_term(n), rho, L, d, U)
     prov = (("tracks", tuple(t.name for t in tracks) if tracks else data.attrs.get("tracks", ())),
             ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship, tracks)))),
+            ("h_rule", data.attrs.get("h_rule", "given" if settings.h is not None else default_h_rule(ship, tracks))),
             ("filter", settings.filter), ("solver", settings.solver), ("rcond", settings.rcond),
             ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge), ("xg", settings.xg),
-            ("known", settings.known), ("trim_edges", settings.trim_edges), ("ship", ship.name),
+            ("known", settings.known), ("known_used", _known_used(data)),
+            ("trim_edges", settings.trim_edges), ("ship", ship.name),
             ("rows", int(len(data))),
             ("weights", tuple(weights) if weights is not None else None),
             ("fixed", tuple(sorted(fixed.items()))))

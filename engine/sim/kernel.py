@@ -253,6 +253,20 @@ def step(m, euler, t, s, dt, mode, d0, cmd, rate, t_r0, ts, ds, n, out, w):
 
 
 @jit
+def advance(m, euler, t, s, dt, mode, d0, cmd, rate, t_r0, ts, ds, n, out, w, tmp):
+    """`step` over [t, t + dt], split where the steering gear reaches its command inside the step:
+    the rudder angle has a kink there, and an RK4 step across it would be only 2nd-order accurate.
+    tmp: (6,) work array."""
+    if mode == 0 and rate > 0:
+        t_end = abs(cmd - d0) / rate - (t - t_r0)      # time after t at which the ramp ends
+        if 1e-12 * dt < t_end < dt * (1.0 - 1e-12):
+            step(m, euler, t, s, t_end, mode, d0, cmd, rate, t_r0, ts, ds, n, tmp, w)
+            step(m, euler, t + t_end, tmp, dt - t_end, 0, cmd, cmd, rate, t + t_end, ts, ds, n, out, w)
+            return
+    step(m, euler, t, s, dt, mode, d0, cmd, rate, t_r0, ts, ds, n, out, w)
+
+
+@jit
 def hermite_root(g0, g1, dg0, dg1, dt):
     """Root in [0, dt] of the cubic Hermite interpolant of g (values and slopes at both ends);
     bisection: robust, and cheap since it runs once per zig-zag reversal."""
@@ -291,7 +305,8 @@ def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_headin
     Controls: a rudder command `delta_cmd` reached at the steering-gear `rate` (turning circle,
     acceleration), reversed to -sign * amp whenever the heading change sign * (psi - psi0) reaches
     `switch` (zig-zag; the crossing is located inside the step on the cubic Hermite of the heading,
-    so the result converges with the integrator's order); or a schedule (ts, ds, ns) of rudder and
+    and a step is split where the rudder ramp ends, so the result converges with the integrator's
+    order); or a schedule (ts, ds, ns) of rudder and
     rps (sched = 1; rate_limited: ds is a command passed through the steering gear).
     switch <= 0: no zig-zag; stop_heading <= 0: no heading stop; max_rev <= 0: no reversal stop.
     code: 0 ok, 1 non-finite, 2 speed, 3 sway (`divergence`; value = the offending number).
@@ -311,6 +326,7 @@ def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_headin
     new = np.empty(6)
     mid = np.empty(6)
     w = np.empty((5, 6))
+    tmp = np.empty(6)
     rows = 1
     code = 0
     value = 0.0
@@ -325,7 +341,7 @@ def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_headin
         else:
             mode, d0, cmd = 0, delta, delta_cmd
         tr0 = t0_s + t
-        step(m, euler, t0_s + t, s, dt, mode, d0, cmd, rate, tr0, ts, ds, n_now, new, w)
+        advance(m, euler, t0_s + t, s, dt, mode, d0, cmd, rate, tr0, ts, ds, n_now, new, w, tmp)
         new_delta = rudder_angle(mode, d0, cmd, rate, dt if mode == 0 else t0_s + t + dt, ts, ds)
         if switch > 0:
             g0 = sign * (s[2] - psi0) - switch
@@ -334,15 +350,15 @@ def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_headin
                 # reversal inside this step: integrate to the crossing, reverse the command, go on
                 tau = hermite_root(g0, g1, sign * s[5], sign * new[5], dt)
                 if tau > 0:
-                    step(m, euler, t0_s + t, s, tau, mode, d0, cmd, rate, tr0, ts, ds, n_now, mid, w)
+                    advance(m, euler, t0_s + t, s, tau, mode, d0, cmd, rate, tr0, ts, ds, n_now, mid, w, tmp)
                 else:
                     mid[:] = s
                 d_mid = rudder_angle(mode, d0, cmd, rate, tau, ts, ds)
                 sign = -sign
                 delta_cmd = sign * amp
                 if dt - tau > 0:
-                    step(m, euler, t0_s + t + tau, mid, dt - tau, 0, d_mid, delta_cmd, rate, t0_s + t + tau,
-                         ts, ds, n_now, new, w)
+                    advance(m, euler, t0_s + t + tau, mid, dt - tau, 0, d_mid, delta_cmd, rate, t0_s + t + tau,
+                            ts, ds, n_now, new, w, tmp)
                 else:
                     new[:] = mid
                 new_delta = rudder_angle(0, d_mid, delta_cmd, rate, dt - tau, ts, ds)
