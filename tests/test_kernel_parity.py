@@ -64,3 +64,19 @@ def test_parameters_are_packed_by_name():
     assert p.L_pp == ship.particulars.L_pp and p.f_alpha == ship.rudder.f_alpha and p.N_rrr == ship.hull.N_rrr
     assert p.m_y == ship.mass.m_y and p.I_z == pytest.approx(ship.mass.I_zG + ship.mass.m * ship.particulars.x_G ** 2)
     assert len(p) == len(params.FIELDS)
+
+
+def test_a_changed_field_layout_is_a_new_type_for_numbas_cache():
+    """numba caches compiled code keyed by argument types and compiles attribute access to fixed
+    offsets: the packed type's name must change with the field layout, or a reordered dataclass
+    would run old machine code that reads the wrong fields (seen once: a diverging case stopped
+    diverging after C_b moved)."""
+    import hashlib
+
+    cls = params.SHIP_PARAMS
+    assert cls.__name__ == "ShipParams_" + hashlib.sha1(",".join(params.FIELDS).encode()).hexdigest()[:12]
+    assert getattr(params, cls.__name__) is cls
+    # what a cache index of another layout refers to resolves to a class that matches nothing
+    stale = params.ShipParams_0123456789ab
+    assert stale is not cls and stale.__module__ == params.__name__
+    assert params.ShipParams is not cls                  # the unhashed name of older versions, too

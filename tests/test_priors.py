@@ -47,3 +47,17 @@ def test_si_priors_consistent_and_independent_of_mass_table():
     assert added_mass_priors(other) == pr
     # model scale: same primed values
     assert mmg_primed_priors(load_ship("kvlcc2_simman"))["m_y"] == pytest.approx(0.2438, abs=1e-3)
+
+
+def test_a_prior_that_cannot_be_computed_names_the_field(tmp_path):
+    """C_b is optional in a ship file (only the priors use it); asking for priors without it is a
+    one-line error naming the section and field."""
+    from shipid.engine.errors import InputError
+    from shipid.engine.ship import load_ship, preset_toml
+
+    p = tmp_path / "no_cb.toml"
+    p.write_text(preset_toml("kvlcc2").replace("C_b = 0.810\n", ""))
+    ship = load_ship(str(p))
+    assert ship.particulars.C_b is None
+    with pytest.raises(InputError, match=r"'C_b' to section \[particulars\]"):
+        added_mass_priors(ship)

@@ -44,3 +44,31 @@ def test_readme_python_api_example_runs(tmp_path, monkeypatch, capsys):
     assert math.isclose(td, 3.10, rel_tol=0.03), td
     assert (tmp_path / "coeffs.json").is_file() and (tmp_path / "coeffs.csv").is_file()
     assert ns["again"].coefficients == ns["fit"].coefficients
+
+
+def test_readme_documents_every_ship_file_field():
+    """The README's ship-file table is the schema the reader validates with (engine/ship/schema.py)."""
+    from shipid.engine.ship.schema import markdown_table
+
+    text = (ROOT / "README.md").read_text()
+    block = text.split("<!-- ship-file fields:", 1)[1].split("-->", 1)[1].split("<!-- end ship-file fields -->")[0]
+    assert block.strip() == markdown_table().strip()
+
+
+def test_every_field_the_reader_accepts_is_documented(tmp_path):
+    """A field missing from the schema would be rejected as unknown; a field the schema lists but
+    the reader never reads is caught here: load a preset with every documented field written out."""
+    import tomllib
+
+    from shipid.engine.ship import load_ship, preset_toml
+    from shipid.engine.ship.schema import FIELDS
+
+    doc = tomllib.loads(preset_toml("kvlcc2"))
+    sections = {f.section for f in FIELDS if f.section}
+    assert set(doc) - {"name", "description", "scale"} == sections
+    for f in FIELDS:
+        if f.section:
+            assert f.key in doc[f.section] or f.key in ("m", "I_zG"), (f.section, f.key)
+    p = tmp_path / "x.toml"
+    p.write_text(preset_toml("kvlcc2"))
+    assert load_ship(str(p)).particulars.C_b == 0.81

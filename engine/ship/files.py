@@ -12,6 +12,7 @@ import tomllib
 from ..errors import InputError
 from .params import HullMMG, Mass, Particulars, Propeller, Rudder, Ship
 from .scaling import froude_scale
+from .schema import field_of, fields_of
 
 
 def _presets():
@@ -47,64 +48,69 @@ def _check_unknown(sec: dict, allowed: set, where: str) -> None:
         raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
 
 
-_POSITIVE = {"L_pp", "B", "d", "displacement", "rho", "C_b", "D_P", "A_R", "H_R", "f_alpha",
-             "epsilon", "k_zz", "m", "C1", "rate_deg_s", "max_deg"}
-_FRACTION = {"t_P", "w_P0", "t_R"}  # must lie in [0, 1)
+def _checked(sec: dict, key: str, where: str, section: str, default=None) -> float:
+    """A number of the ship file, checked as the schema says (engine/ship/schema.py)."""
+    check = field_of(section, key).check
+    val = _number(sec, key, where, positive=check in ("positive", "angle"), nonneg=check == "nonneg", default=default)
+    if check == "fraction" and not 0 <= val < 1:
+        raise InputError(f"{where}: field '{key}' must lie in [0, 1), got {val!r}")
+    if check == "angle" and val > 90:
+        raise InputError(f"{where}: field '{key}' must be <= 90, got {val}")
+    return val
 
 
 def ship_from_dict(doc: dict, where: str = "ship") -> Ship:
-    """Build and validate a Ship from a parsed TOML document (see engine/ship/presets/kvlcc2.toml)."""
+    """Build and validate a Ship from a parsed TOML document: the fields of engine/ship/schema.py
+    (see engine/ship/presets/kvlcc2.toml); every problem names the file, section and field."""
+    if not isinstance(doc, dict):
+        raise InputError(f"{where}: a ship file is a TOML document of sections")
+    top = {f.key for f in fields_of("")}
     if "base" in doc:
         base = load_ship(str(doc["base"]))
-        _check_unknown(doc, {"name", "description", "base", "scale", "rho", "approach_speed"}, where)
-        lam = _number(doc, "scale", where, positive=True)
-        rho = _number(doc, "rho", where, positive=True, default=base.particulars.rho)
+        _check_unknown(doc, top, where)
+        lam = _checked(doc, "scale", where, "")
+        rho = _checked(doc, "rho", where, "", default=base.particulars.rho)
         ship = froude_scale(base, lam / base.scale, rho=rho)
         # approach speed: the Froude-scaled base speed unless the file gives one (m/s at this scale)
-        U0 = _number(doc, "approach_speed", where, positive=True, default=ship.approach_speed)
+        U0 = _checked(doc, "approach_speed", where, "", default=ship.approach_speed)
         return replace(ship, name=str(doc.get("name", ship.name)),
                        description=str(doc.get("description", ship.description)), scale=lam, approach_speed=U0)
 
-    _check_unknown(doc, {"name", "description", "scale", "particulars", "mass", "propeller", "rudder",
-                         "hull", "operation"}, where)
+    sections = {"particulars", "mass", "propeller", "rudder", "hull", "operation"}
+    _check_unknown(doc, (top - {"base", "rho", "approach_speed"}) | sections, where)
 
-    def read(key, names):
+    def read(key, names, optional=()):
         sec = _section(doc, key, where)
-        _check_unknown(sec, set(names), f"{where} [{key}]")
-        out = {}
-        for n in names:
-            w = f"{where} [{key}]"
-            out[n] = _number(sec, n, w, positive=n in _POSITIVE)
-            if n in _FRACTION and not 0 <= out[n] < 1:
-                raise InputError(f"{w}: field '{n}' must lie in [0, 1), got {out[n]!r}")
-        return out
+        _check_unknown(sec, {f.key for f in fields_of(key)}, f"{where} [{key}]")
+        return {n: _checked(sec, n, f"{where} [{key}]", key) for n in names if n in sec or n not in optional}
 
-    part = Particulars(**read("particulars", [f.name for f in fields(Particulars)]))
+    part = Particulars(**read("particulars", [f.name for f in fields(Particulars)], optional=("C_b",)))
     msec = _section(doc, "mass", where)
-    _check_unknown(msec, {"m", "k_zz", "I_zG", "m_x", "m_y", "J_z"}, f"{where} [mass]")
+    _check_unknown(msec, {f.key for f in fields_of("mass")}, f"{where} [mass]")
     w = f"{where} [mass]"
-    m = _number(msec, "m", w, positive=True, default=part.rho * part.displacement)
+    m = _checked(msec, "m", w, "mass", default=part.rho * part.displacement)
+    if "I_zG" in msec and "k_zz" in msec:
+        raise InputError(f"{w}: give either 'k_zz' or 'I_zG', not both")
     if "I_zG" in msec:
-        I_zG = _number(msec, "I_zG", w, positive=True)
+        I_zG = _checked(msec, "I_zG", w, "mass")
+    elif "k_zz" in msec:
+        I_zG = m * (_checked(msec, "k_zz", w, "mass") * part.L_pp) ** 2
     else:
-        I_zG = m * (_number(msec, "k_zz", w, positive=True) * part.L_pp) ** 2
+        raise InputError(f"{w}: missing field 'k_zz' (yaw radius of gyration / L_pp) or 'I_zG' (kg m^2)")
     q = 0.5 * part.rho * part.L_pp ** 2 * part.d
-    mass = Mass(m=m, I_zG=I_zG, m_x=_number(msec, "m_x", w, nonneg=True) * q,
-                m_y=_number(msec, "m_y", w, nonneg=True) * q,
-                J_z=_number(msec, "J_z", w, nonneg=True) * q * part.L_pp ** 2)
+    mass = Mass(m=m, I_zG=I_zG, m_x=_checked(msec, "m_x", w, "mass") * q, m_y=_checked(msec, "m_y", w, "mass") * q,
+                J_z=_checked(msec, "J_z", w, "mass") * q * part.L_pp ** 2)
     prop = Propeller(**read("propeller", [f.name for f in fields(Propeller)]))
     rsec = read("rudder", [f.name for f in fields(Rudder) if f.name not in ("rate", "max_angle")]
                 + ["rate_deg_s", "max_deg"])
     rate, max_deg = rsec.pop("rate_deg_s"), rsec.pop("max_deg")
-    if max_deg > 90:
-        raise InputError(f"{where} [rudder]: field 'max_deg' must be <= 90, got {max_deg}")
     rudder = Rudder(**rsec, rate=math.radians(rate), max_angle=math.radians(max_deg))
     hull = HullMMG(**read("hull", [f.name for f in fields(HullMMG)])) if "hull" in doc else None
     op = _section(doc, "operation", where)
-    _check_unknown(op, {"approach_speed"}, f"{where} [operation]")
-    U0 = _number(op, "approach_speed", f"{where} [operation]", positive=True)
+    _check_unknown(op, {f.key for f in fields_of("operation")}, f"{where} [operation]")
+    U0 = _checked(op, "approach_speed", f"{where} [operation]", "operation")
     return Ship(name=str(doc.get("name", "ship")), description=str(doc.get("description", "")),
-                scale=_number(doc, "scale", where, positive=True, default=1.0), particulars=part,
+                scale=_checked(doc, "scale", where, "", default=1.0), particulars=part,
                 mass=mass, propeller=prop, rudder=rudder, hull=hull, approach_speed=U0)
 
 

@@ -15,8 +15,8 @@ class Particulars:
     d: float             # m
     displacement: float  # m^3
     x_G: float           # m, CG forward of midship
-    C_b: float
     rho: float           # kg/m^3
+    C_b: float | None = None   # block coefficient (only the added-mass priors need it)
 
 
 @dataclass(frozen=True)

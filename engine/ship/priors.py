@@ -27,7 +27,16 @@ from __future__ import annotations
 
 import math
 
+from ..errors import InputError
 from .params import Ship
+
+
+def _particulars(ship: Ship):
+    p = ship.particulars
+    if p.C_b is None:
+        raise InputError(f"ship '{ship.name}': the empirical added-mass estimates need the block coefficient: "
+                         f"add field 'C_b' to section [particulars] of its ship file")
+    return p
 
 
 def clarke_primed(L: float, B: float, T: float, C_b: float) -> dict[str, float]:
@@ -51,7 +60,7 @@ def surge_added_mass_brix(rho: float, volume: float, L: float) -> float:
 def mmg_primed_priors(ship: Ship) -> dict[str, float]:
     """The priors as MMG non-dimensional added masses {'m_x', 'm_y', 'J_z'} (positive; m_x, m_y by
     1/2 rho L^2 d, J_z by 1/2 rho L^4 d), directly comparable with the MMG tables."""
-    p = ship.particulars
+    p = _particulars(ship)
     L, B, T = p.L_pp, p.B, p.d
     c = clarke_primed(L, B, T, p.C_b)
     q = 0.5 * p.rho * L ** 2 * T
@@ -67,7 +76,7 @@ def added_mass_priors(ship: Ship) -> dict[str, float]:
     Uses only L_pp, B, d (= T), C_b, displacement and rho of the ship (never its [mass] m_x, m_y, J_z):
     Clarke, Gedling & Hine (1983) for sway and yaw, Soeding (1982) for surge (see module docstring).
     """
-    p = ship.particulars
+    p = _particulars(ship)
     L, B, T = p.L_pp, p.B, p.d
     c = clarke_primed(L, B, T, p.C_b)
     k3 = 0.5 * p.rho * L ** 3

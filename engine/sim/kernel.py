@@ -3,7 +3,7 @@ equations, the fixed-step integrator and the manoeuvre logic (rudder ramp, zig-z
 divergence limits).  Compiled by numba when present (engine/sim/_jit.py), plain Python otherwise;
 everything else in the package calls these functions (docs/mmg_model.md, docs/manoeuvres.md).
 
-Inputs are namedtuples: `params.ShipParams` (the ship's fields by name) and `KernelModel`, which
+Inputs are namedtuples: `params.SHIP_PARAMS` (the ship's fields by name) and `KernelModel`, which
 says which hull acts and holds the mass matrix:
 
     (m + m_x) udot - m_vr v r - x_G m r^2                      = X
@@ -39,7 +39,7 @@ MMG_HULL, POLY_HULL = 0, 1
 
 KernelModel = namedtuple("KernelModel", (
     "hull_kind",          # MMG_HULL | POLY_HULL
-    "ship",               # params.ShipParams
+    "ship",               # params.SHIP_PARAMS
     "coef",               # (k,) polynomial coefficients (SI), POLY_HULL
     "eq",                 # (k,) int64: equation of each term, 0 X, 1 Y, 2 N
     "factors",            # (k, w) int64: factor indices into (u, |u|, v, |v|, r, |r|), padded with -1
@@ -55,7 +55,7 @@ KernelModel = namedtuple("KernelModel", (
 #: columns of `evaluate`'s output
 OUTPUTS = ("udot", "vdot", "rdot", "X_H", "X_P", "X_R", "Y_H", "Y_R", "N_H", "N_R", "thrust")
 
-#: ShipParams fields the forces do not read, and why (tests/test_kernel_parity.py checks the rest
+#: SHIP_PARAMS fields the forces do not read, and why (tests/test_kernel_parity.py checks the rest
 #: are all read here, so a new ship field cannot be silently ignored)
 NOT_FORCE_INPUTS = {
     "B": "hull contours and the added-mass priors only",

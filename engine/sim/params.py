@@ -1,6 +1,6 @@
 """Ship parameters packed for the simulation kernel, by field name.
 
-`ShipParams` is a namedtuple generated from the fields of the `Ship` dataclasses (particulars,
+`SHIP_PARAMS` (class ``ShipParams_<layout hash>``) is a namedtuple generated from the fields of the `Ship` dataclasses (particulars,
 mass, propeller, rudder, hull) plus the derived yaw inertia about midship ``I_z``: the kernel reads
 ``p.L_pp``, ``p.f_alpha`` ... by name (numba compiles a namedtuple attribute to a fixed offset), so
 there are no hand-kept positions, and a field added to a dataclass appears here by itself
@@ -9,6 +9,7 @@ there are no hand-kept positions, and a field added to a dataclass appears here 
 from __future__ import annotations
 
 import functools
+import hashlib
 from collections import namedtuple
 from dataclasses import fields
 
@@ -25,17 +26,32 @@ FIELDS = tuple(name for _, name in _SHIP_FIELDS) + tuple(DERIVED)
 if len(set(FIELDS)) != len(FIELDS):  # pragma: no cover - a dataclass change would be caught at import
     raise RuntimeError(f"ship parameter names are not unique across sections: {FIELDS}")
 
-ShipParams = namedtuple("ShipParams", FIELDS, module=__name__)
+# The class name carries a hash of the field layout.  numba caches compiled code on disk keyed by the
+# types of the arguments and compiles attribute access to fixed offsets, so a changed field order
+# must give a *new* type (a cache miss and a recompile), never old code reading the wrong fields.
+LAYOUT = hashlib.sha1(",".join(FIELDS).encode()).hexdigest()[:12]
+SHIP_PARAMS = namedtuple(f"ShipParams_{LAYOUT}", FIELDS, module=__name__)
+globals()[SHIP_PARAMS.__name__] = SHIP_PARAMS      # picklable by reference (numba's cache index)
+
+
+def __getattr__(name: str):
+    """A cache index written for another field layout (an older or newer shipid) names a type that
+    is not here: give it a fresh class that matches nothing, so numba recompiles instead of failing
+    to read its cache (or, worse, matching it)."""
+    if name.startswith("ShipParams"):
+        return type(name, (tuple,), {"__module__": __name__})
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @functools.lru_cache(maxsize=64)
-def pack_ship(ship: Ship) -> ShipParams:
+def pack_ship(ship: Ship) -> "SHIP_PARAMS":
     """The ship's parameters by field name, as floats (a missing [hull] section packs as zeros: the
     MMG hull is then refused before it could be used)."""
     vals = {}
     for sec, name in _SHIP_FIELDS:
         obj = getattr(ship, sec)
-        vals[name] = float(getattr(obj, name)) if obj is not None else 0.0
+        val = getattr(obj, name) if obj is not None else 0.0
+        vals[name] = float("nan") if val is None else float(val)     # an optional field not given
     for name, f in DERIVED.items():
         vals[name] = float(f(ship))
-    return ShipParams(**vals)
+    return SHIP_PARAMS(**vals)
