@@ -1,10 +1,11 @@
 """Ship parameters packed for the simulation kernel, by field name.
 
-`SHIP_PARAMS` (class ``ShipParams_<layout hash>``) is a namedtuple generated from the fields of the `Ship` dataclasses (particulars,
-mass, propeller, rudder, hull) plus the derived yaw inertia about midship ``I_z``: the kernel reads
-``p.L_pp``, ``p.f_alpha`` ... by name (numba compiles a namedtuple attribute to a fixed offset), so
-there are no hand-kept positions, and a field added to a dataclass appears here by itself
-(tests/test_kernel_parity.py checks that the kernel reads every field or says why not).
+`SHIP_PARAMS` (class ``ShipParams_<layout hash>``) is a namedtuple generated from the fields of the
+`Ship` dataclasses (particulars, mass, propeller, rudder, hull) plus the derived yaw inertia about
+midship ``I_z``.  The kernel reads ``p.L_pp``, ``p.f_alpha`` ... by name (numba compiles a
+namedtuple attribute to a fixed offset), so there are no hand-kept positions, and a field added to
+a dataclass appears here by itself (tests/test_kernel_parity.py checks that the kernel reads every
+field or says why not).
 """
 from __future__ import annotations
 
