@@ -19,7 +19,8 @@ from .figures import pretty_unit
 from .pipeline import EQS
 
 # the fit options' choices, labels and help come from their one definition (FitSettings)
-OPT = {name: option_of(FitSettings, name) for name in ("h", "filter", "known", "solver", "ridge", "xg")}
+OPT = {name: option_of(FitSettings, name) for name in ("h", "filter", "known", "solver", "ridge", "xg", "added_mass")}
+ADDED_MASS = tuple(c for c in OPT["added_mass"].choices if c != "file")   # 'file' needs a path: CLI/Python
 FILTERS = OPT["filter"].examples
 TRUNCATIONS = {"relative threshold": "threshold", "rank": "rank"}
 EQ_NAMES = {"X": "X — surge force", "Y": "Y — sway force", "N": "N — yaw moment"}
@@ -126,6 +127,9 @@ class Controls:
             self.known = gui.add_dropdown("Known forces", OPT["known"].choices, initial_value=st.known,
                                           hint=OPT["known"].help)
             self.known.on_update(self._safe(lambda e: self.s.set(known=self.known.value)))
+            self.added_mass = gui.add_dropdown("Added masses", ADDED_MASS, initial_value=st.added_mass,
+                                               hint=OPT["added_mass"].help)
+            self.added_mass.on_update(self._safe(lambda e: self.s.set(added_mass=self.added_mass.value)))
             self.solver = gui.add_dropdown("Solver", OPT["solver"].labels, initial_value=OPT["solver"].label(st.solver),
                                            hint=OPT["solver"].help)
             self.solver.on_update(self._safe(lambda e: self._on_solver()))

@@ -57,6 +57,7 @@ class Settings:
     h: float = 1.0
     filter: str = _FIT.filter
     known: str = _FIT.known
+    added_mass: str = _FIT.added_mass
     solver: str = _FIT.solver          # 'svd' | 'lstsq'
     truncation: str = "threshold"      # 'threshold' | 'rank'
     log_rcond: tuple = tuple((eq, math.log10(_FIT.rcond)) for eq in EQS)   # log10 relative threshold per eq
@@ -73,7 +74,8 @@ def default_settings(tracks: list[Track], ship: Ship) -> Settings:
     names = [t.name for t in tracks]
     sel = tuple(n for n in names if n in DEFAULT_TRACKS) or tuple(names[:1])
     man = "std:turning_35_starboard" if ship.hull is not None else f"track:{names[0]}"
-    return Settings(tracks=sel, preset="lar35", terms=preset("lar35").names, h=default_h(ship),
+    chosen = [t for t in tracks if t.name in sel]
+    return Settings(tracks=sel, preset="lar35", terms=preset("lar35").names, h=default_h(ship, chosen),
                     manoeuvre=man)
 
 
@@ -169,7 +171,7 @@ class Pipeline:
         return key, df
 
     def fit_settings(self, s: Settings, n_terms: dict) -> FitSettings:
-        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=float(s.ridge), xg=s.xg,
+        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=float(s.ridge), xg=s.xg, added_mass=s.added_mass,
                     solver=s.solver, rcond_eq=tuple((eq, s.rcond_for(eq)) for eq in EQS))
         if s.truncation == "rank" and s.solver == "svd":
             rk = dict(s.rank)

@@ -282,7 +282,8 @@ def replay(coefficients: "FitResult | str | Path", track: "Track", *, ship: "str
 def _ship_of(result, ship, tracks=()):
     from .ship import resolve_ship
 
-    return resolve_ship(ship, tracks, fitted_for=result.ship)
+    return resolve_ship(ship, tracks, fitted_for=result.ship,
+                           definition=dict(result.provenance).get("ship_definition"))
 
 
 def sample_tracks_dir() -> Path:

@@ -1,10 +1,11 @@
-"""Command line: `shipid simulate | metrics | samples | fit | predict | dashboard`.
+"""Command line: `shipid simulate | metrics | samples | fit | predict | validate | dashboard`.
 
 Argument parsing only: every check lives in the library (ship/scale consistency, rudder and
 manoeuvre checks, term sets, output targets), and the fit options are built from their one
 definition in `FitSettings` (engine/options.py).  Bad arguments or files: one line on stderr and
 exit status 2; library warnings are one line each ("shipid: warning: ...").  `predict` exits with 3
-when the fitted model diverges (the partial track is still written and marked in its metadata).
+when the fitted model diverges (the partial track is still written and marked in its metadata);
+`validate` exits with 1 when a --tolerance is exceeded.
 Modules load lazily per command, so `shipid metrics` does not pay for the simulator or scipy.
 """
 from __future__ import annotations
@@ -20,6 +21,7 @@ from .errors import InputError, ShipidWarning
 
 EXIT_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_TOLERANCE = 1
 FORMATS = ("auto", "shipid", "simman-hsva", "simman-marin", "mapped")   # = engine.io.FORMATS (test_options)
 MANOEUVRES = ("turning", "zigzag", "acceleration")                      # = engine.sim.MANOEUVRES
 
@@ -200,6 +202,26 @@ def cmd_fit(args):
     return 0
 
 
+def _used(res, ship, args, like=None) -> str:
+    """What a simulation ran at, and where each value came from."""
+    ex = dict(res.track.meta.extra)
+    src_speed = "--speed" if args.speed is not None else ("the track" if like else "ship file")
+    if args.rps is not None:
+        src_rps = "--rps"
+    elif like:
+        src_rps = "measured"
+    elif ex.get("manoeuvre") == "schedule" or args.replay:
+        src_rps = "replayed"
+    else:
+        src_rps = f"trimmed for X = 0 at the approach speed with the MMG model of ship '{ship.name}'"
+    src_rate = "measured" if like is not None and like.rudder_rate is not None else "ship file"
+    src_dt = "--dt" if args.dt is not None else "default L/U/20 rounded"
+    return (f"used: speed {ex.get('approach_speed_mps', float('nan')):.4g} m/s ({src_speed}), "
+            f"rps {ex.get('rps', float('nan')):.4g} ({src_rps}), rudder rate "
+            f"{ex.get('rudder_rate_degps', float('nan')):.3g} deg/s ({src_rate}), dt {ex.get('dt_s', float('nan')):g} s "
+            f"({src_dt})")
+
+
 def cmd_predict(args):
     from .io.coeffile import load_fit
     from .io.output import check_output
@@ -208,20 +230,79 @@ def cmd_predict(args):
 
     check_output(args.out, args.force)
     result = load_fit(args.coeffs)
+    given = [o for o, v in (("--manoeuvre", args.manoeuvre), ("--replay", args.replay), ("--like", args.like)) if v]
+    if len(given) > 1:
+        raise InputError(f"give one of --manoeuvre, --replay, --like, not {' and '.join(given)}")
+    cond = None
     if args.replay:
-        if args.manoeuvre:
-            raise InputError("give either --manoeuvre or --replay, not both")
         track = _load_tracks([args.replay], args.format, args.mapping)[0]
-        ship = resolve_ship(args.ship, [track], fitted_for=result.ship)
+        ship = resolve_ship(args.ship, [track], fitted_for=result.ship,
+                           definition=dict(result.provenance).get("ship_definition"))
         res = replay(result, track, ship, duration=args.duration, dt=args.dt, method=args.method,
                      name=Path(args.out).stem, speed=args.speed)
+    elif args.like:
+        from .condition import measured_condition
+
+        track = _load_tracks([args.like], args.format, args.mapping)[0]
+        ship = resolve_ship(args.ship, fitted_for=result.ship,
+                           definition=dict(result.provenance).get("ship_definition"))
+        if track.meta.scale and abs(track.meta.scale / ship.scale - 1) > 1e-6:
+            from .track import froude_scale_track
+
+            print(f"note: track at scale 1:{track.meta.scale:g} Froude-scaled to the ship's 1:{ship.scale:g}")
+            track = froude_scale_track(track, ship.scale, ship=ship.name)
+        cond = measured_condition(track, ship)
+        print(f"measured condition of {track.name}: {cond.describe()}")
+        res = predict(result, ship, cond.manoeuvre, speed=cond.speed if args.speed is None else args.speed,
+                      rps=cond.rps if args.rps is None else args.rps, rudder_rate=cond.rudder_rate,
+                      duration=args.duration, dt=args.dt, method=args.method, name=Path(args.out).stem)
     else:
         if not args.manoeuvre:
-            raise InputError("give --manoeuvre turning|zigzag|acceleration or --replay TRACK.csv")
-        ship = resolve_ship(args.ship, fitted_for=result.ship)
+            raise InputError("give --manoeuvre turning|zigzag|acceleration, --replay TRACK or --like TRACK")
+        ship = resolve_ship(args.ship, fitted_for=result.ship,
+                           definition=dict(result.provenance).get("ship_definition"))
         res = predict(result, ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
                       dt=args.dt, method=args.method, name=Path(args.out).stem)
+    print(_used(res, ship, args, like=cond))
     return _finish_run(res, args, "fitted model")
+
+
+def cmd_validate(args):
+    from .io.coeffile import load_fit
+    from .io.output import check_output
+    from .ship import resolve_ship
+    from .validate import parse_tolerance, validate
+
+    tol = parse_tolerance(args.tolerance) if args.tolerance else None
+    for out in (args.png, args.html):
+        if out:
+            check_output(out, args.force)
+    result = load_fit(args.coeffs)
+    tracks = _load_tracks(args.tracks, args.format, args.mapping)
+    # tracks at another scale are Froude-scaled to the set's ship by validate (and say so)
+    ship = resolve_ship(args.ship, tracks, fitted_for=result.ship,
+                        definition=dict(result.provenance).get("ship_definition"), check=False)
+    val = validate(result, tracks, ship, dt=args.dt, name=Path(args.coeffs).name)
+    if args.json:
+        print(json.dumps(val.to_dict(), default=_json_default, allow_nan=True).replace("NaN", "null"))
+    else:
+        print(val.table())
+    if args.png or args.html:
+        from shipid.dashboard.validation_report import write_validation_html, write_validation_png
+
+        if args.html:
+            write_validation_html(val, ship, args.html, overwrite=args.force)
+            print(f"wrote {args.html}", file=sys.stderr if args.json else sys.stdout)
+        if args.png:
+            write_validation_png(val, ship, args.png, overwrite=args.force)
+            print(f"wrote {args.png}", file=sys.stderr if args.json else sys.stdout)
+    if tol is not None:
+        bad = val.exceeded(tol)
+        for b in bad:
+            sys.stderr.write(f"shipid: tolerance exceeded: {b}\n")
+        if bad:
+            return EXIT_TOLERANCE
+    return 0
 
 
 def cmd_dashboard(args):
@@ -273,9 +354,26 @@ def build_parser():
     pr = sub.add_parser("predict", help="simulate a manoeuvre with a fitted coefficient set")
     pr.add_argument("coeffs", metavar="COEFFS.json")
     _add_manoeuvre_args(pr, required=False, ship_default=None)
-    pr.add_argument("--replay", metavar="TRACK.csv", help="replay this track's rudder and rps (instead of --manoeuvre)")
+    pr.add_argument("--replay", metavar="TRACK", help="replay this track's measured rudder and rps (instead of --manoeuvre)")
+    pr.add_argument("--like", metavar="TRACK", help="the track's manoeuvre at its measured condition: approach speed, "
+                                                   "rps, rudder rate, reversals past the switching heading")
     _add_track_format_args(pr)
     pr.set_defaults(func=cmd_predict)
+
+    v = sub.add_parser("validate", help="compare a coefficient set with measured tracks (prediction at the measured "
+                                        "condition and replay)")
+    v.add_argument("coeffs", metavar="COEFFS.json")
+    v.add_argument("tracks", nargs="+", metavar="TRACK", help="measured track files and/or folders")
+    v.add_argument("--ship", default=None, help="ship preset or TOML path (default: the one the set was fitted for)")
+    v.add_argument("--dt", type=float, default=None, metavar="S", help="integration step in s (default L/U/20 rounded)")
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+    v.add_argument("--png", metavar="FILE.png", help="write plan view and time series, measured vs predicted")
+    v.add_argument("--html", metavar="FILE.html", help="write a self-contained HTML page of the comparison")
+    v.add_argument("--tolerance", metavar="FIG=VAL,...",
+                   help="exit 1 when exceeded: overshoot=DEG, advance=%%, transfer=%%, td=%%, psi_rms=DEG, position_rms=L")
+    v.add_argument("--force", action="store_true", help="overwrite existing output files")
+    _add_track_format_args(v)
+    v.set_defaults(func=cmd_validate)
 
     d = sub.add_parser("dashboard", help="start the browser dashboard")
     d.add_argument("--host", default="127.0.0.1", help="0.0.0.0 serves the network")

@@ -33,6 +33,7 @@ class Track:
     delta_rad, n_rps, ...; rudder positive to starboard) and `meta` (name, ship, scale, source)."""
     data: pd.DataFrame
     meta: TrackMeta
+    path: str | None = field(default=None, compare=False)   # the file it was read from, if any
 
     @property
     def name(self) -> str:

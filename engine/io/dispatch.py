@@ -62,11 +62,17 @@ def load_track(path, format: str = "auto", mapping=None, **kw) -> Track:
             raise InputError(f"{path}: format 'mapped' needs a column mapping (JSON file)")
         if isinstance(mapping, (str, Path)):
             mapping = ColumnMapping.from_json(mapping)
-        return load_mapped(path, mapping)
+        return _with_path(load_mapped(path, mapping), path)
     if fmt == "simman-hsva":
-        return load_hsva(path, **kw)
+        return _with_path(load_hsva(path, **kw), path)
     if fmt == "simman-marin":
-        return load_marin(path, **kw)
-    return read_track(path, **kw)
+        return _with_path(load_marin(path, **kw), path)
+    return _with_path(read_track(path, **kw), path)
 
 
+
+
+def _with_path(track: Track, path) -> Track:
+    from dataclasses import replace
+
+    return replace(track, path=str(Path(path).resolve()))

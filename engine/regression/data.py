@@ -11,6 +11,7 @@ import pandas as pd
 from .. import columns as C
 from ..errors import InputError
 from ..kinematics import track_kinematics
+from ..kinematics.measured import measured_evidence
 from ..ship import Ship
 from ..track import Track
 from .settings import FitSettings
@@ -121,9 +122,16 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
     if weights is not None and len(weights) != len(tracks):
         raise InputError(f"{len(weights)} weights given for {len(tracks)} tracks")
     h = settings.h if settings.h is not None else default_h(ship, tracks)
-    parts, sources = [], {}
+    parts, sources, filters, measured = [], {}, {}, {}
     for i, tr in enumerate(tracks):
-        kin = kinematics(tr, h) if kinematics is not None else _kinematics(tr, h, settings.filter)
+        filt = settings.filter
+        evidence = measured_evidence(tr)
+        if evidence:
+            measured[tr.name] = evidence
+        if filt == "auto":
+            filt = "rts" if evidence else "none"
+        filters[tr.name] = filt if kinematics is None else "given kinematics"
+        kin = kinematics(tr, h) if kinematics is not None else _kinematics(tr, h, filt)
         if settings.trim_edges:
             k = settings.trim_edges
             if len(kin) <= 2 * k + 1:
@@ -141,7 +149,8 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
     out = pd.concat(parts, ignore_index=True)
     out.attrs.update(h_s=h, filter=settings.filter, tracks=tuple(t.name for t in tracks),
                      h_rule="given" if settings.h is not None else default_h_rule(ship, tracks),
-                     known_sources=tuple(sources.items()))
+                     known_sources=tuple(sources.items()), filters=tuple(filters.items()),
+                     measured=tuple(measured.items()))
     return out
 
 

@@ -25,6 +25,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..ship import Ship, check_ship_for_tracks
+from ..ship.files import ship_document
 from ..track import Track
 from .data import KN, KX, KY, default_h, default_h_rule, regression_data, rigid_body_side
 from .settings import FitSettings
@@ -92,6 +93,15 @@ class FitResult:
             lines.append(f"  h: {rule}")
         if prov.get("known_used"):
             lines.append(f"  known forces ({prov.get('known')}): {prov['known_used']}")
+        used = prov.get("filter_used") or {}
+        if used and set(used.values()) != {prov.get("filter")}:
+            kinds = sorted(set(used.values()))
+            lines.append(f"  filter ({prov.get('filter')}): " + (kinds[0] if len(kinds) == 1 else
+                         "; ".join(f"{k}: {v}" for k, v in used.items())))
+        for name, why in (prov.get("measured") or {}).items():
+            lines.append(f"  measured track '{name}': {why}")
+        if prov.get("added_mass_used"):
+            lines.append(f"  added masses ({prov.get('added_mass')}): {prov['added_mass_used']}")
         nd = dict(self.nondimensional)
         for e in self.equations:
             r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
@@ -135,15 +145,113 @@ def nondim_scales(ship: Ship) -> tuple[float, float, float, float]:
     return p.rho, p.L_pp, p.d, ship.approach_speed
 
 
+@dataclass(frozen=True)
+class EquationSystem:
+    """One equation's regression system A x = b (weighted rows), ready to solve for any row subset."""
+    eq: str
+    terms: tuple          # Term, the fitted ones
+    A: np.ndarray         # regressors (unweighted), one column per term
+    b: np.ndarray         # rigid-body side minus known and fixed forces
+    sw: np.ndarray        # sqrt of the row weights
+    primed: tuple         # primed factor per term
+    fixed: tuple          # ((name, value), ...) subtracted in b
+    homogeneous: bool     # no known force acts in this equation
+
+    @property
+    def names(self) -> tuple:
+        return tuple(t.name for t in self.terms)
+
+
+def equation_systems(data: pd.DataFrame, ship: Ship, terms: TermSet, settings: FitSettings,
+                     fixed: Mapping[str, float]) -> list[EquationSystem]:
+    """The three regression systems of a fit (thesis eqs. 6.1-6.8), fixed coefficients subtracted."""
+    fixed_terms = {}
+    spelling = {t.key: t.name for t in terms}
+    for name, val in fixed.items():
+        t = parse_term(name)
+        if not isinstance(val, (int, float)) or not math.isfinite(float(val)):
+            raise InputError(f"fixed coefficient {name} is not finite")
+        name = spelling.get(t.key, name)        # Xvur fixed in a set that spells it Xrvu
+        fixed_terms[name] = (parse_term(name), float(val))
+    fixed_keys = {t.key for t, _ in fixed_terms.values()}
+    rhs = rigid_body_side(data, ship, settings.xg)
+    known = {"X": data[KX].to_numpy(), "Y": data[KY].to_numpy(), "N": data[KN].to_numpy()}
+    sw = np.sqrt(data["weight"].to_numpy()) if "weight" in data else np.ones(len(data))
+    rho, L, d, U = nondim_scales(ship)
+    out = []
+    for eq in ("X", "Y", "N"):
+        b = rhs[eq] - known[eq]
+        fx = []
+        for name, (t, val) in fixed_terms.items():
+            if t.equation == eq:
+                b = b - val * regressor(t, data)
+                fx.append((name, val))
+        eq_terms = tuple(t for t in terms.by_equation(eq) if t.key not in fixed_keys)
+        A = (np.column_stack([regressor(t, data) for t in eq_terms]) if eq_terms
+             else np.zeros((len(data), 0)))
+        if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
+            raise InputError(f"equation {eq}: non-finite values in the regression data")
+        out.append(EquationSystem(eq, eq_terms, A, b, sw, tuple(nondimensional_factor(t, rho, L, d, U) for t in eq_terms),
+                                  tuple(fx), bool(not np.any(known[eq]) and np.any(rhs[eq]))))
+    return out
+
+
+def solve_systems(systems: Sequence[EquationSystem], settings: FitSettings, rows: np.ndarray | None = None,
+                  prior: Mapping[str, tuple[float, float]] | None = None) -> list[EquationFit]:
+    """Solve each equation (on a boolean row mask, default all rows); prior: {name: (value, weight)}."""
+    out = []
+    for sy in systems:
+        A, b, sw = (sy.A, sy.b, sy.sw) if rows is None else (sy.A[rows], sy.b[rows], sy.sw[rows])
+        pr = {j: prior[n] for j, n in enumerate(sy.names) if prior and n in prior}
+        ef = solve_equation(sy.eq, A * sw[:, None], b * sw, sy.names, rcond=settings.rcond_for(sy.eq),
+                            rank=settings.rank_for(sy.eq), ridge=settings.ridge, solver=settings.solver,
+                            primed_factors=sy.primed, fixed=sy.fixed, prior=pr or None)
+        if np.any(sw != 1.0) and len(ef.values):   # report the residual in N (N m), not weighted
+            res_u = b - A @ np.asarray(ef.values)
+            ef = replace(ef, residual_rms=float(np.sqrt(np.mean(res_u ** 2))))
+        out.append(ef)
+    return out
+
+
+def _warnings(ef: EquationFit, sy: EquationSystem, ship: Ship, mode: str) -> tuple:
+    """Warnings a user can act on: a homogeneous equation; the errors-in-variables symptom (an added
+    mass of the wrong sign or near -+m, from noise in the differentiated accelerations)."""
+    out = []
+    if sy.homogeneous:
+        out.append(f"no known force acts in {sy.eq}: the equation is homogeneous, so the fit can only "
+                   f"return the trivial balance (added masses ~ -m or +m); add a manoeuvre with "
+                   f"propeller/rudder or external forces")
+    m, Iz = ship.mass.m, ship.I_z
+    for n_, v_ in zip(ef.names, ef.values):
+        acc = parse_term(n_).acceleration
+        if acc is None or n_[0] + acc not in ("Xudot", "Yvdot", "Nrdot"):
+            continue
+        ref = Iz if acc == "rdot" else m
+        unit = "kg m^2" if acc == "rdot" else "kg"
+        if v_ > 0 or abs(abs(v_) / ref - 1) < 0.1:
+            what = "has the wrong sign (an added mass is positive, so the coefficient is < 0)" if v_ > 0 else \
+                "is close to -" + ("I_z" if acc == "rdot" else "m")
+            fix = ("use --added-mass ridge or --added-mass prior (Python: added_mass='ridge')" if mode == "fit"
+                   else "the data do not support it: check the tracks or use --added-mass prior")
+            out.append(f"{n_} = {v_:.4g} {unit} {what}: the errors-in-variables symptom of noisy accelerations "
+                       f"(the same noise on both sides of the equation); {fix}")
+    return tuple(out)
+
+
 def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettings = FitSettings(), *,
         fixed: Mapping[str, float] | None = None, weights: Sequence[float] | None = None,
-        data: pd.DataFrame | None = None) -> FitResult:
+        data: pd.DataFrame | None = None, progress=None) -> FitResult:
     """Fit the coefficients of `terms` to the merged tracks (thesis §6.1, §7.7).
 
     fixed: coefficients known from an earlier fit (sequential use, thesis §7.7.1): their forces are
     subtracted and they are not refitted.  data: precomputed `regression_data` (the dashboard caches
-    it per track selection and h/filter).
+    it per track selection and h/filter).  The added masses follow ``settings.added_mass``
+    (`added_mass.resolve`): fitted, fixed at the empirical estimates or from a file, or fitted with
+    a penalty centred on the estimates whose weight is given or chosen by cross-validation over the
+    tracks.  progress: optional callable(fraction, text) for that cross-validation.
     """
+    from .added_mass import resolve
+
     settings = settings.validated()
     if tracks:
         check_ship_for_tracks(ship, tracks)
@@ -158,70 +266,39 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
     if len(data) == 0:
         raise InputError("no regression rows: every selected track has weight 0 or no samples")
     fixed = dict(fixed or {})
-    fixed_terms = {}
-    spelling = {t.key: t.name for t in terms}
-    for name, val in fixed.items():
-        t = parse_term(name)
-        if not isinstance(val, (int, float)) or not math.isfinite(float(val)):
-            raise InputError(f"fixed coefficient {name} is not finite")
-        name = spelling.get(t.key, name)        # Xvur fixed in a set that spells it Xrvu
-        fixed_terms[name] = (parse_term(name), float(val))
-    fixed_keys = {t.key for t, _ in fixed_terms.values()}
-    rhs = rigid_body_side(data, ship, settings.xg)
-    known = {"X": data[KX].to_numpy(), "Y": data[KY].to_numpy(), "N": data[KN].to_numpy()}
-    sw = np.sqrt(data["weight"].to_numpy()) if "weight" in data else np.ones(len(data))
-    rho, L, d, U = nondim_scales(ship)
+    am = resolve(settings, ship, terms, data, fixed, tracks=tracks, progress=progress)
+    fixed.update(am.fixed)
+    systems = equation_systems(data, ship, terms, settings, fixed)
     eqs = []
     coeffs, primed = {}, {}
-    for eq in ("X", "Y", "N"):
-        b = rhs[eq] - known[eq]
-        fx = []
-        for name, (t, val) in fixed_terms.items():
-            if t.equation == eq:
-                b = b - val * regressor(t, data)
-                fx.append((name, val))
-        eq_terms = [t for t in terms.by_equation(eq) if t.key not in fixed_keys]
-        A = (np.column_stack([regressor(t, data) for t in eq_terms]) if eq_terms
-             else np.zeros((len(data), 0)))
-        if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
-            raise InputError(f"equation {eq}: non-finite values in the regression data")
-        pf = [nondimensional_factor(t, rho, L, d, U) for t in eq_terms]
-        extra_warn = []
-        if not np.any(known[eq]) and np.any(rhs[eq]):
-            extra_warn.append(f"no known force acts in {eq}: the equation is homogeneous, so the fit can only "
-                              f"return the trivial balance (added masses ~ -m or +m); add a manoeuvre with "
-                              f"propeller/rudder or external forces")
-        ef = solve_equation(eq, A * sw[:, None], b * sw, [t.name for t in eq_terms],
-                            rcond=settings.rcond_for(eq), rank=settings.rank_for(eq), ridge=settings.ridge,
-                            solver=settings.solver, primed_factors=pf, fixed=tuple(fx))
-        if np.any(sw != 1.0) and len(ef.values):   # report the residual in N (N m), not weighted
-            res_u = b - A @ np.asarray(ef.values)
-            ef = replace(ef, residual_rms=float(np.sqrt(np.mean(res_u ** 2))))
-        m = ship.mass.m
-        for n_, v_ in zip(ef.names, ef.values):
-            if parse_term(n_).acceleration is not None and n_[1:] in ("udot", "vdot") and abs(abs(v_) / m - 1) < 0.02:
-                extra_warn.append(f"{n_} = {v_:.4g} kg is within 2 % of +-m: suspicious (homogeneous equation?)")
-        if extra_warn:
-            ef = replace(ef, warnings=ef.warnings + tuple(extra_warn))
+    for ef, sy in zip(solve_systems(systems, settings, prior=am.prior), systems):
+        w = _warnings(ef, sy, ship, am.mode)
+        if w:
+            ef = replace(ef, warnings=ef.warnings + w)
         eqs.append(ef)
-        for n, v in zip(ef.names, ef.values):
-            coeffs[n] = v
-        for n, v in fx:
-            coeffs[n] = v
-    names = tuple(n for n in list(terms.names) + list(fixed_terms) if n in coeffs)
-    names = tuple(dict.fromkeys(names))
+        coeffs.update(zip(ef.names, ef.values))
+        coeffs.update(ef.fixed)
+    rho, L, d, U = nondim_scales(ship)
+    fixed_names = [n for e in eqs for n, _ in e.fixed]
+    names = tuple(dict.fromkeys(n for n in list(terms.names) + fixed_names if n in coeffs))
     for n in names:
         primed[n] = coeffs[n] * nondimensional_factor(parse_term(n), rho, L, d, U)
     prov = (("tracks", tuple(t.name for t in tracks) if tracks else data.attrs.get("tracks", ())),
             ("h_s", float(data.attrs.get("h_s", settings.h or default_h(ship, tracks)))),
             ("h_rule", data.attrs.get("h_rule", "given" if settings.h is not None else default_h_rule(ship, tracks))),
-            ("filter", settings.filter), ("solver", settings.solver), ("rcond", settings.rcond),
-            ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge), ("xg", settings.xg),
-            ("known", settings.known), ("known_used", _known_used(data)),
-            ("trim_edges", settings.trim_edges), ("ship", ship.name),
+            ("filter", settings.filter), ("filter_used", dict(data.attrs.get("filters", ()))),
+            ("measured", dict(data.attrs.get("measured", ()))),
+            ("solver", settings.solver), ("rcond", settings.rcond),
+            ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge),
+            ("xg", settings.xg), ("known", settings.known), ("known_used", _known_used(data)),
+            ("added_mass", settings.added_mass), ("added_mass_used", am.words),
+            ("added_mass_values", tuple(sorted(am.values.items()))), ("added_mass_weight", am.weight),
+            ("added_mass_cv", am.scores),
+            ("trim_edges", settings.trim_edges), ("ship", ship.name), ("ship_source", ship.source),
+            ("ship_definition", ship_document(ship)),
             ("rows", int(len(data))),
             ("weights", tuple(weights) if weights is not None else None),
-            ("fixed", tuple(sorted(fixed.items()))))
+            ("fixed", tuple(sorted((k, v) for k, v in fixed.items() if k not in am.fixed))))
     return FitResult(ship=ship.name, set_name=terms.name, names=names,
                      coefficients=tuple((n, coeffs[n]) for n in names),
                      nondimensional=tuple((n, primed[n]) for n in names),

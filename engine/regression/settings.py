@@ -53,9 +53,11 @@ class FitSettings:
         help="differentiation step in s (default 1 s at full scale, Froude-scaled to the ship's scale, "
              "not finer than the tracks' sampling; on uniform tracks a multiple of the sampling interval)")
     filter: str = option(
-        "none", cli="--filter",
-        examples=("none", "ma:3", "ma:5", "ma:9", "savgol:7,3", "savgol:11,3", "savgol:21,3", "savgol:41,3", "rts"),
-        help="smoothing before differentiation: none | ma:N (moving average of N samples) | savgol:N,P "
+        "auto", cli="--filter",
+        examples=("auto", "none", "ma:3", "ma:5", "ma:9", "savgol:7,3", "savgol:11,3", "savgol:21,3", "savgol:41,3",
+                  "rts"),
+        help="smoothing before differentiation: auto (rts for measured tracks, none for clean ones: "
+             "docs/identification.md#measured-tracks) | none | ma:N (moving average of N samples) | savgol:N,P "
              "(Savitzky-Golay window N, order P) on x, y, psi on the h-grid | rts (Kalman/RTS smoother of the "
              "kinematic states, for measured noisy tracks)")
     rcond: float = option(
@@ -83,6 +85,22 @@ class FitSettings:
         help="known forces: model (propeller/rudder models of the ship file on the measured kinematics), "
              "thrust (measured thrust_N for X_P, rudder from the model), columns (X_N, Y_N, N_Nm of the "
              "track), auto (columns if present, else model)")
+    added_mass: str = option(
+        "auto", cli="--added-mass", choices=("auto", "fit", "prior", "ridge", "file"),
+        help="added masses Xudot, Yvdot, Nrdot: fit (from the data) | prior (fixed at the empirical estimates "
+             "from the main particulars: Clarke et al. 1983, Soeding 1982) | ridge (fitted with a Tikhonov "
+             "penalty centred on those estimates, weight --added-mass-weight or chosen by leave-one-track-out "
+             "replay error) | file (fixed from --added-mass-file) | auto (ridge for measured tracks, fit for "
+             "clean ones)")
+    added_mass_weight: float | None = option(
+        None, cli="--added-mass-weight", metavar="W",
+        parse=lambda s: {"added_mass_weight": parse_number(s, "--added-mass-weight", nonneg=True)},
+        help="weight of the added-mass prior with --added-mass ridge, relative to the data (the columns are "
+             "scaled to unit norm: 1 = as much as the data along the coefficient); default: chosen by "
+             "cross-validation over the tracks")
+    added_mass_file: str | None = option(
+        None, cli="--added-mass-file", metavar="COEFFS.json", parse=lambda s: {"added_mass_file": s},
+        help="coefficient file (an earlier fit) whose Xudot, Yvdot, Nrdot are fixed (with --added-mass file)")
     trim_edges: int = option(
         0, cli="--trim-edges", metavar="K", parse=lambda s: {"trim_edges": parse_int(s, "--trim-edges")},
         help="drop K rows at each end of every track (the rows of the one-sided difference formulas "
@@ -97,8 +115,16 @@ class FitSettings:
     def validated(self) -> "FitSettings":
         if self.h is not None and not (isinstance(self.h, (int, float)) and math.isfinite(self.h) and self.h > 0):
             raise InputError(f"h (differentiation step) must be > 0 s, got {self.h}")
-        if self.filter != "rts":
+        if self.filter not in ("rts", "auto"):
             parse_filter(self.filter)
+        check_choice(FitSettings, "added_mass", self.added_mass)
+        w = self.added_mass_weight
+        if w is not None and not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
+            raise InputError(f"added_mass_weight must be a number >= 0, got {w!r}")
+        if self.added_mass == "file" and not self.added_mass_file:
+            raise InputError("added_mass 'file' needs added_mass_file (--added-mass-file COEFFS.json)")
+        if self.added_mass_file and self.added_mass not in ("file", "auto"):
+            raise InputError(f"added_mass_file is only used with added_mass 'file', not {self.added_mass!r}")
         if not (math.isfinite(self.rcond) and 0 <= self.rcond < 1):
             raise InputError(f"rcond must lie in [0, 1), got {self.rcond}")
         if not (math.isfinite(self.ridge) and self.ridge >= 0):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -76,8 +76,14 @@ def _describe(weights: list[tuple[str, float]], s: float, zero_cols: set, by_ran
 def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], *,
                    rcond: float = 1e-9, rank: int | None = None, ridge: float = 0.0,
                    solver: str = "svd", primed_factors: Sequence[float] | None = None,
-                   fixed: tuple = ()) -> EquationFit:
-    """Solve A x = b for one equation with column scaling and truncated SVD (+ ridge); diagnostics."""
+                   fixed: tuple = (), prior: Mapping[int, tuple[float, float]] | None = None) -> EquationFit:
+    """Solve A x = b for one equation with column scaling and truncated SVD (+ ridge); diagnostics.
+
+    prior: {column index: (value in SI, weight w)} -- a Tikhonov penalty w (x_s - x_s,prior)^2 on the
+    column-scaled coefficient x_s = x ||a_j|| (rows sqrt(w) e_j appended to the scaled system): with
+    unit-norm columns, w = 1 weighs the prior as much as the data along that coefficient.  The
+    residual, R^2 and the standard errors' sigma^2 refer to the data rows only.
+    """
     n_rows, n_cols = A.shape
     names = tuple(names)
     if n_rows == 0:
@@ -95,7 +101,15 @@ def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], 
     zero_cols = {names[j] for j in np.flatnonzero(zero)}
     scale = np.where(zero, 1.0, norms)
     As = A / scale
-    U, s, Vt = np.linalg.svd(As, full_matrices=False)
+    As_fit, b_fit = As, b
+    if prior:
+        pen = np.zeros((len(prior), n_cols))
+        tgt = np.zeros(len(prior))
+        for r, (j, (value, w)) in enumerate(sorted(prior.items())):
+            pen[r, j] = math.sqrt(w)
+            tgt[r] = math.sqrt(w) * value * scale[j]
+        As_fit, b_fit = np.vstack([As, pen]), np.concatenate([b, tgt])
+    U, s, Vt = np.linalg.svd(As_fit, full_matrices=False)
     s_max = float(s[0]) if s.size else 0.0
     if rank is not None:
         if rank > len(s):
@@ -111,12 +125,12 @@ def solve_equation(eq: str, A: np.ndarray, b: np.ndarray, names: Sequence[str], 
             keep = s > np.finfo(float).eps * max(A.shape) * s_max
     k = int(keep.sum())
     if solver == "lstsq":
-        xs = np.linalg.lstsq(As, b, rcond=None)[0]
+        xs = np.linalg.lstsq(As_fit, b_fit, rcond=None)[0]
         filt = np.where(s > np.finfo(float).eps * max(A.shape) * s_max, 1.0 / np.where(s > 0, s, 1), 0.0)
     else:
         f = s ** 2 / (s ** 2 + ridge) if ridge > 0 else np.ones_like(s)
         filt = np.where(keep, f / np.where(s > 0, s, 1.0), 0.0)
-        xs = Vt.T @ (filt * (U.T @ b))
+        xs = Vt.T @ (filt * (U.T @ b_fit))
     x = xs / scale
     resid = b - A @ x
     dof = max(n_rows - k, 1)

@@ -148,7 +148,25 @@ def load_ship(name_or_path: str) -> Ship:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where}: not valid TOML: {exc}") from None
-    return ship_from_dict(doc, where=where)
+    source = str(path.resolve()) if path.suffix == ".toml" and path.exists() else f"preset:{name_or_path}"
+    return replace(ship_from_dict(doc, where=where), source=source)
+
+
+def ship_document(ship: Ship) -> dict:
+    """The ship as a ship-file document (the layout `ship_from_dict` reads): coefficient files
+    embed it, so a set fitted for a ship of your own can be predicted without the file."""
+    p, m, pr, rd = ship.particulars, ship.mass, ship.propeller, ship.rudder
+    q = 0.5 * p.rho * p.L_pp ** 2 * p.d
+    part = {f.name: getattr(p, f.name) for f in fields(Particulars) if getattr(p, f.name) is not None}
+    doc = {"name": ship.name, "description": ship.description, "scale": ship.scale, "particulars": part,
+           "mass": {"m": m.m, "I_zG": m.I_zG, "m_x": m.m_x / q, "m_y": m.m_y / q, "J_z": m.J_z / (q * p.L_pp ** 2)},
+           "propeller": {f.name: getattr(pr, f.name) for f in fields(Propeller)},
+           "rudder": {**{f.name: getattr(rd, f.name) for f in fields(Rudder) if f.name not in ("rate", "max_angle")},
+                      "rate_deg_s": math.degrees(rd.rate), "max_deg": math.degrees(rd.max_angle)},
+           "operation": {"approach_speed": ship.approach_speed}}
+    if ship.hull is not None:
+        doc["hull"] = {f.name: getattr(ship.hull, f.name) for f in fields(HullMMG)}
+    return doc
 
 
 def check_ship_for_tracks(ship: Ship, tracks, what: str = "track") -> None:
@@ -162,31 +180,60 @@ def check_ship_for_tracks(ship: Ship, tracks, what: str = "track") -> None:
             raise InputError(f"{what} '{t.name}' is at scale 1:{scale:g} but ship '{ship.name}' is at "
                              f"1:{ship.scale:g}: choose a ship of the same scale (--ship), or convert the "
                              f"track (froude_scale_track)")
-        if t.meta.ship and t.meta.ship != ship.name:
+        if t.meta.ship and t.meta.ship != ship.name and not t.meta.ship.endswith(".toml"):
             warn(f"{what} '{t.name}' was recorded for ship '{t.meta.ship}', using '{ship.name}'")
 
 
-def resolve_ship(spec=None, tracks=(), *, fitted_for: str | None = None, what: str = "track",
-                 check: bool = True) -> Ship:
+def _track_ship(track) -> Ship:
+    """The ship a track's metadata names: a preset, a ship file (absolute, or relative to the working
+    folder or the track's own folder), or the file recorded when the track was simulated."""
+    named = track.meta.ship
+    cands = []
+    recorded = dict(track.meta.extra).get("ship_file")
+    if named.endswith(".toml"):
+        cands += [Path(named)] + ([Path(track.path).parent / named] if track.path else [])
+    elif named in available_ships():
+        return load_ship(named)
+    if recorded:
+        cands.append(Path(str(recorded)))
+    if track.path and not named.endswith(".toml"):
+        cands.append(Path(track.path).parent / f"{named}.toml")
+    for c in cands:
+        if c.is_file():
+            return load_ship(str(c))
+    where = f"track '{track.name}'" + (f" ({track.path})" if track.path else "")
+    raise InputError(f"{where} names ship '{named}', which is neither a preset ({', '.join(available_ships())}) nor a "
+                     f"ship file found beside it: give the ship (--ship PATH.toml)")
+
+
+def resolve_ship(spec=None, tracks=(), *, fitted_for: str | None = None, definition: dict | None = None,
+                 what: str = "track", check: bool = True) -> Ship:
     """The ship a command works with, checked against its tracks.
 
-    spec: a `Ship`, a preset name or a TOML path; else `fitted_for` (the ship a coefficient set
-    names); else the ship named in the tracks' metadata (all must agree); else 'kvlcc2'.  A ship at
-    another scale than a track is an error (`check_ship_for_tracks`; check=False leaves that to the
-    operation that follows, e.g. `fit`, which checks itself).
+    spec: a `Ship`, a preset name or a TOML path; else the ship a coefficient set was fitted for --
+    its embedded `definition` (coefficient files carry the ship they were fitted with) or the preset
+    named `fitted_for`; else the ship named in the tracks' metadata (all must agree: a preset, or a
+    ship file beside the track or recorded when it was simulated); else 'kvlcc2'.  A set fitted for
+    another ship (by name) is an error; a ship at another scale than a track is an error
+    (`check_ship_for_tracks`; check=False leaves that to the operation that follows, e.g. `fit`,
+    which checks itself).
     """
     if isinstance(spec, Ship):
         ship = spec
-    else:
-        if spec is None:
-            named = {t.meta.ship for t in tracks if t.meta.ship}
-            if fitted_for:
-                spec = fitted_for
-            elif len(named) > 1:
-                raise InputError(f"the {what}s name different ships ({', '.join(sorted(named))}): give the ship")
-            else:
-                spec = named.pop() if named else "kvlcc2"
+    elif spec is not None:
         ship = load_ship(str(spec))
+    elif fitted_for is not None:
+        if definition:
+            ship = replace(ship_from_dict(definition, where=f"ship '{fitted_for}' of the coefficient file"),
+                           source="coefficient file")
+        else:
+            ship = load_ship(fitted_for)
+    else:
+        named = {t.meta.ship for t in tracks if t.meta.ship}
+        if len(named) > 1:
+            raise InputError(f"the {what}s name different ships ({', '.join(sorted(named))}): give the ship")
+        with_ship = [t for t in tracks if t.meta.ship]
+        ship = _track_ship(with_ship[0]) if with_ship else load_ship("kvlcc2")
     if fitted_for is not None and ship.name != fitted_for:
         raise InputError(f"the coefficient set was fitted for ship '{fitted_for}', not '{ship.name}': its SI "
                          f"coefficients belong to that ship's size and mass (use that ship or refit)")

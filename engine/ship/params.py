@@ -5,7 +5,7 @@ derivatives are non-dimensional exactly as in Yasukawa & Yoshimura (2015); docs/
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 
 @dataclass(frozen=True)
@@ -93,6 +93,9 @@ class Ship:
     rudder: Rudder
     hull: HullMMG | None    # reference MMG hull model (None if the ship only has propeller/rudder data)
     approach_speed: float   # m/s
+    # where it was read from: "preset:NAME", an absolute file path, or "" (built in Python); not part
+    # of the ship's identity (equality, hashing): the same ship read from two places is the same ship
+    source: str = field(default="", compare=False)
 
     @property
     def L(self) -> float:

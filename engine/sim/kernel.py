@@ -298,8 +298,8 @@ def divergence(s, U_ref):
 
 
 @jit
-def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_heading, max_rev, ts, ds, ns, sched,
-        rate_limited, rate, dt, n_steps, t0_s, U_ref):
+def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, late, stop_heading, max_rev, ts, ds, ns,
+        sched, rate_limited, rate, dt, n_steps, t0_s, U_ref):
     """Integrate a manoeuvre; returns (states, deltas, n_values, rows, reversal_times, n_rev, code, value).
 
     Controls: a rudder command `delta_cmd` reached at the steering-gear `rate` (turning circle,
@@ -308,6 +308,8 @@ def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_headin
     and a step is split where the rudder ramp ends, so the result converges with the integrator's
     order); or a schedule (ts, ds, ns) of rudder and
     rps (sched = 1; rate_limited: ds is a command passed through the steering gear).
+    late[k] (rad, >= 0): reversal k happens when the heading change reaches switch + late[k] (a
+    measured steering execution; the last value holds for later reversals; zeros: nominal).
     switch <= 0: no zig-zag; stop_heading <= 0: no heading stop; max_rev <= 0: no reversal stop.
     code: 0 ok, 1 non-finite, 2 speed, 3 sway (`divergence`; value = the offending number).
     """
@@ -344,8 +346,9 @@ def run(m, euler, state0, delta0, delta_cmd, rps, sign, amp, switch, stop_headin
         advance(m, euler, t0_s + t, s, dt, mode, d0, cmd, rate, tr0, ts, ds, n_now, new, w, tmp)
         new_delta = rudder_angle(mode, d0, cmd, rate, dt if mode == 0 else t0_s + t + dt, ts, ds)
         if switch > 0:
-            g0 = sign * (s[2] - psi0) - switch
-            g1 = sign * (new[2] - psi0) - switch
+            sw = switch + late[min(n_rev, late.shape[0] - 1)]
+            g0 = sign * (s[2] - psi0) - sw
+            g1 = sign * (new[2] - psi0) - sw
             if g0 < 0 <= g1:
                 # reversal inside this step: integrate to the crossing, reverse the command, go on
                 tau = hermite_root(g0, g1, sign * s[5], sign * new[5], dt)

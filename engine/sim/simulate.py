@@ -37,6 +37,8 @@ class ZigZag:
     switch_deg: float | None = None   # heading change that triggers a reversal (default = rudder_deg)
     first: str = "starboard"
     reversals: int = 5                # stop at this reversal (unless duration is given)
+    late_deg: tuple = ()              # per reversal: how far past the switching heading the rudder is
+                                      # reversed (a measured execution; the last value holds on; deg >= 0)
 
 
 @dataclass(frozen=True)
@@ -128,6 +130,7 @@ class _LoopSpec:
     sign: int
     amp: float
     switch: float | None
+    late: tuple
     stop_heading: float | None
     max_rev: int
     t_sched: np.ndarray | None
@@ -157,7 +160,7 @@ def _integrate(model, sp: _LoopSpec):
     states, deltas, nvals, rows, rev, n_rev, code, value = K.run(
         _kernel_model(model), sp.method == "euler", np.array(sp.state0, float), float(sp.delta0),
         float(sp.delta_cmd), float(sp.rps), float(sp.sign), float(sp.amp),
-        float(sp.switch) if sp.switch is not None else -1.0,
+        float(sp.switch) if sp.switch is not None else -1.0, np.array(sp.late or (0.0,), float),
         float(sp.stop_heading) if sp.stop_heading is not None else -1.0, int(sp.max_rev), ts, ds, nsch,
         1 if sp.t_sched is not None else 0, sp.rate_limited, float(sp.rate), float(sp.dt), int(sp.n_steps),
         float(sp.t0_s), float(sp.U_ref))
@@ -170,7 +173,7 @@ def _integrate(model, sp: _LoopSpec):
 
 def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, rps: float | None = None,
              duration: float | None = None, dt: float | None = None, method: str = "rk4",
-             name: str | None = None, initial: tuple | None = None) -> SimResult:
+             name: str | None = None, initial: tuple | None = None, rudder_rate: float | None = None) -> SimResult:
     """Simulate a manoeuvre from a steady straight approach.
 
     ship: parameters (rudder rate, approach speed); model: force model (default the ship's MMG model);
@@ -178,7 +181,8 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     for a steady straight run at `speed` with the ship's MMG model); duration in s (default per
     manoeuvre); dt: fixed step in s (default `default_dt`, 2 s for KVLCC2 full scale); method 'rk4'|'euler';
     initial: optional start (u, v, r) or (x, y, psi, u, v, r) in m, rad, m/s, rad/s (default: at the
-    origin heading north, straight at the speed).
+    origin heading north, straight at the speed); rudder_rate: steering-gear rate in rad/s (default the
+    ship file's, e.g. a measured execution's).
     Output: SimResult with a track of t, x, y, psi, u, v, r, their derivatives, delta, n and the force
     components.  A diverging model stops with the time and reason (no NaN rows are returned).
     """
@@ -208,7 +212,9 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     if not (math.isfinite(rps) and rps >= 0):
         raise InputError(f"rps must be >= 0 (forward thrust only: the K_T polynomial is not a "
                          f"four-quadrant model), got {rps}")
-    rate = ship.rudder.rate
+    rate = ship.rudder.rate if rudder_rate is None else float(rudder_rate)
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(f"rudder rate must be > 0 rad/s, got {rudder_rate}")
     u_init = U0
     extra = {}
 
@@ -216,6 +222,7 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     sign = 1
     delta_cmd = 0.0
     switch = None
+    late = ()
     stop_heading = None
     t_sched = None
     if isinstance(manoeuvre, TurningCircle):
@@ -234,10 +241,16 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
         if not 0 < sw < 180:
             raise InputError(f"switch heading must lie in (0, 180) deg, got {sw}")
         switch = math.radians(sw)
+        late = tuple(float(x) for x in manoeuvre.late_deg)
+        if not all(math.isfinite(x) and 0 <= x < 90 for x in late):
+            raise InputError(f"late_deg (reversal past the switching heading) must be >= 0 deg each, got {late}")
+        late = tuple(math.radians(x) for x in late)
         delta_cmd = sign * amp
         t_max = duration if duration is not None else 60.0 * L / U0
         kind = "zigzag"
         extra = {"rudder_deg": abs(manoeuvre.rudder_deg), "switch_deg": sw, "first": manoeuvre.first}
+        if late:
+            extra["late_deg"] = tuple(manoeuvre.late_deg)
     elif isinstance(manoeuvre, Acceleration):
         u_init = 0.5 * U0 if manoeuvre.start_speed is None else float(manoeuvre.start_speed)
         if not (math.isfinite(u_init) and u_init > 0):
@@ -273,7 +286,7 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
                              f"rad/s; got {initial!r}")
         state = ((0.0, 0.0, 0.0) if len(initial) == 3 else ()) + tuple(float(a) for a in initial)
     spec = _LoopSpec(state0=state, delta0=0.0 if t_sched is None else delta_cmd, delta_cmd=delta_cmd, rps=rps,
-                     sign=sign, amp=amp if switch is not None else 0.0, switch=switch,
+                     sign=sign, amp=amp if switch is not None else 0.0, switch=switch, late=late,
                      stop_heading=stop_heading if duration is None else None,
                      max_rev=manoeuvre.reversals if (switch is not None and duration is None) else 0,
                      t_sched=t_sched, d_sched=None if t_sched is None else d_sched,
@@ -293,9 +306,12 @@ def simulate(ship: Ship, manoeuvre, *, model=None, speed: float | None = None, r
     df = pd.DataFrame(np.column_stack([cols[k] for k in names]), columns=names)  # one block: fast
     if "reversal_times_s" in extra:
         extra["reversal_times_s"] = tuple(round(x, 9) for x in extra["reversal_times_s"])
-    extra.update({"dt_s": dt, "method": method, "approach_speed_mps": U0, "rps": rps})
+    extra.update({"dt_s": dt, "method": method, "approach_speed_mps": U0, "rps": rps,
+                  "rudder_rate_degps": math.degrees(rate)})
     if reason:
         extra["diverged"] = reason
+    if ship.source and not ship.source.startswith("preset:"):
+        extra["ship_file"] = ship.source           # so the track finds its ship again (resolve_ship)
     meta = TrackMeta(name=name or f"{ship.name}_{kind}", ship=ship.name, scale=ship.scale, manoeuvre=kind,
                      source=f"shipid simulate ({type(model).__name__}, {method}, dt={dt:g} s)",
                      extra=tuple(sorted(extra.items())))
