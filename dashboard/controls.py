@@ -152,8 +152,12 @@ class Controls:
                                                initial_value=int(min(rk.get(eq, n[eq]), n[eq])),
                                                hint=f"equation {eq}: number of singular values kept")
                 self.rank[eq].on_update(self._safe(functools.partial(self._on_rank, eq)))
-            self.ridge = gui.add_number("Ridge k", float(st.ridge), min=0.0, max=1.0, step=1e-6, hint=OPT["ridge"].help)
-            self.ridge.on_update(self._safe(lambda e: self.s.set(ridge=float(self.ridge.value))))
+            self.ridge_auto = gui.add_checkbox("Ridge auto", st.ridge is None,
+                                               hint="ridge chosen by cross-validation for measured tracks, 0 for clean ones")
+            self.ridge = gui.add_number("Ridge k", float(st.ridge or 0.0), min=0.0, max=1.0, step=1e-6,
+                                        hint=OPT["ridge"].help, disabled=st.ridge is None)
+            self.ridge_auto.on_update(self._safe(lambda e: self._on_ridge()))
+            self.ridge.on_update(self._safe(lambda e: self._on_ridge()))
             self._show_solver_rows()
 
         # ---- export
@@ -278,6 +282,11 @@ class Controls:
                              f"{self.s.settings.h:g} s")
         self.s.set(h=h)
 
+    def _on_ridge(self):
+        auto = bool(self.ridge_auto.value)
+        self.ridge.disabled = auto
+        self.s.set(ridge=None if auto else float(self.ridge.value))
+
     def _on_solver(self):
         self.s.set(solver=OPT["solver"].value_of(self.solver.value), truncation=TRUNCATIONS[self.truncation.value])
         self._show_solver_rows()
@@ -290,6 +299,7 @@ class Controls:
             self.thr[eq].visible = svd and st.truncation == "threshold"
             self.rank[eq].visible = svd and st.truncation == "rank"
         self.ridge.visible = svd
+        self.ridge_auto.visible = svd
 
     def _on_thr(self, eq, event):
         lr = dict(self.s.settings.log_rcond)

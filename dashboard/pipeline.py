@@ -62,7 +62,7 @@ class Settings:
     truncation: str = "threshold"      # 'threshold' | 'rank'
     log_rcond: tuple = tuple((eq, math.log10(_FIT.rcond)) for eq in EQS)   # log10 relative threshold per eq
     rank: tuple = ()                   # (("X", n), ...) used when truncation == 'rank'
-    ridge: float = _FIT.ridge
+    ridge: float | None = _FIT.ridge  # None: auto (chosen for measured tracks, 0 for clean ones)
     manoeuvre: str = "std:turning_35_starboard"   # 'std:<key>' or 'track:<name>'
     forces_on: str = ""                # a selected track name or PREDICTION ('' = automatic)
 
@@ -171,7 +171,7 @@ class Pipeline:
         return key, df
 
     def fit_settings(self, s: Settings, n_terms: dict) -> FitSettings:
-        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=float(s.ridge), xg=s.xg, added_mass=s.added_mass,
+        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=None if s.ridge is None else float(s.ridge), xg=s.xg, added_mass=s.added_mass,
                     solver=s.solver, rcond_eq=tuple((eq, s.rcond_for(eq)) for eq in EQS))
         if s.truncation == "rank" and s.solver == "svd":
             rk = dict(s.rank)

@@ -68,7 +68,7 @@ def settings_rows(session) -> list[tuple[str, str]]:
             ("Switched off", ", ".join(off) or "none"),
             ("x_G rigid-body terms", "on (origin midship)" if s.xg else "off (x_G = 0)"),
             ("Differentiation step h", f"{s.h:g} s"), ("Filter", s.filter), ("Known forces", s.known),
-            ("Solver", s.solver), ("Truncation", trunc), ("Ridge k", f"{s.ridge:g}"),
+            ("Solver", s.solver), ("Truncation", trunc), ("Ridge k", "auto" if s.ridge is None else f"{s.ridge:g}"),
             ("Predicted manoeuvre", r.reference_label or s.manoeuvre),
             ("Simulation step", f"{preview_dt(session.ship):g} s (RK4)")]
     if r.fit is not None:

@@ -98,10 +98,16 @@ class FitResult:
             kinds = sorted(set(used.values()))
             lines.append(f"  filter ({prov.get('filter')}): " + (kinds[0] if len(kinds) == 1 else
                          "; ".join(f"{k}: {v}" for k, v in used.items())))
+        groups: dict = {}
         for name, why in (prov.get("measured") or {}).items():
-            lines.append(f"  measured track '{name}': {why}")
+            groups.setdefault(why, []).append(name)
+        for why, names in groups.items():
+            shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+            lines.append(f"  measured: {shown} ({why})")
         if prov.get("added_mass_used"):
             lines.append(f"  added masses ({prov.get('added_mass')}): {prov['added_mass_used']}")
+        if prov.get("ridge_rule") and prov.get("ridge") is None:
+            lines.append(f"  ridge (auto): {prov['ridge_rule']}")
         nd = dict(self.nondimensional)
         for e in self.equations:
             r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
@@ -268,10 +274,11 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
     fixed = dict(fixed or {})
     am = resolve(settings, ship, terms, data, fixed, tracks=tracks, progress=progress)
     fixed.update(am.fixed)
-    systems = equation_systems(data, ship, terms, settings, fixed)
+    used = replace(settings, ridge=am.ridge)
+    systems = equation_systems(data, ship, terms, used, fixed)
     eqs = []
     coeffs, primed = {}, {}
-    for ef, sy in zip(solve_systems(systems, settings, prior=am.prior), systems):
+    for ef, sy in zip(solve_systems(systems, used, prior=am.prior), systems):
         w = _warnings(ef, sy, ship, am.mode)
         if w:
             ef = replace(ef, warnings=ef.warnings + w)
@@ -290,6 +297,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
             ("measured", dict(data.attrs.get("measured", ()))),
             ("solver", settings.solver), ("rcond", settings.rcond),
             ("rank", dict(settings.rank)), ("rcond_eq", dict(settings.rcond_eq)), ("ridge", settings.ridge),
+            ("ridge_used", am.ridge), ("ridge_rule", am.ridge_words),
             ("xg", settings.xg), ("known", settings.known), ("known_used", _known_used(data)),
             ("added_mass", settings.added_mass), ("added_mass_used", am.words),
             ("added_mass_values", tuple(sorted(am.values.items()))), ("added_mass_weight", am.weight),

@@ -16,6 +16,10 @@ def _parse_h(text: str) -> dict:
     return {"h": parse_number(text, "--h (differentiation step, s)", positive=True)}
 
 
+def _parse_ridge(text: str):
+    return None if text.strip().lower() == "auto" else parse_number(text, "--ridge", nonneg=True)
+
+
 def parse_rcond(text: str) -> dict:
     """'1e-6' -> rcond; 'X=1e-9,Y=1e-6' -> per-equation thresholds (rcond_eq)."""
     if "=" not in text:
@@ -69,10 +73,11 @@ class FitSettings:
         help="number of singular values kept per equation (instead of a threshold)")
     rcond_eq: tuple = option(
         (), help="per-equation thresholds ((eq, r), ...) overriding rcond (on the CLI: --rcond X=r,...)")
-    ridge: float = option(
-        0.0, cli="--ridge", metavar="K", parse=lambda s: {"ridge": parse_number(s, "--ridge", nonneg=True)},
+    ridge: float | None = option(
+        None, cli="--ridge", metavar="K|auto", parse=lambda s: {"ridge": _parse_ridge(s)},
         help="Tikhonov (ridge) factor k on the column-scaled matrix (dimensionless, compare with the "
-             "squared singular values); 0 = off")
+             "squared singular values); 0 = off; auto (default): chosen by cross-validation for measured "
+             "tracks (docs/identification.md#measured-tracks), 0 for clean ones")
     solver: str = option(
         "svd", cli="--solver", choices=("svd", "lstsq"), labels=("SVD (truncated)", "least squares (numpy lstsq)"),
         help="svd: column-scaled truncated SVD with diagnostics; lstsq: numpy least squares as a "
@@ -127,8 +132,9 @@ class FitSettings:
             raise InputError(f"added_mass_file is only used with added_mass 'file', not {self.added_mass!r}")
         if not (math.isfinite(self.rcond) and 0 <= self.rcond < 1):
             raise InputError(f"rcond must lie in [0, 1), got {self.rcond}")
-        if not (math.isfinite(self.ridge) and self.ridge >= 0):
-            raise InputError(f"ridge factor k must be >= 0, got {self.ridge}")
+        if self.ridge is not None and not (isinstance(self.ridge, (int, float)) and math.isfinite(self.ridge)
+                                           and self.ridge >= 0):
+            raise InputError(f"ridge factor k must be >= 0 (or None: auto), got {self.ridge}")
         check_choice(FitSettings, "solver", self.solver)
         check_choice(FitSettings, "known", self.known)
         if isinstance(self.trim_edges, bool) or not isinstance(self.trim_edges, int) or self.trim_edges < 0:
