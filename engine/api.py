@@ -236,7 +236,14 @@ def fit(tracks: "Track | Sequence[Track]", ship: "str | Ship | None" = None, ter
     st = replace(settings or FitSettings(), **options).validated()
     if isinstance(fixed, FitResult):
         fixed = dict(fixed.coefficients)
-    return _fit(tracks, s, term_set(terms, exclude), st, fixed=fixed, weights=weights)
+    res = _fit(tracks, s, term_set(terms, exclude), st, fixed=fixed, weights=weights)
+    from .errors import warn
+
+    for e in res.equations:            # the advice a notebook user must not miss (the CLI prints it)
+        for w in e.warnings:
+            if "errors-in-variables" in w or "homogeneous" in w:
+                warn(f"equation {e.equation}: {w}")
+    return res
 
 
 def predict(coefficients: "FitResult | str | Path", manoeuvre="turning", *, ship: "str | Ship | None" = None,

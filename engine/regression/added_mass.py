@@ -17,22 +17,21 @@ added masses (`FitSettings.added_mass`):
 The ridge factor of the whole hull (`FitSettings.ridge`, None = auto) is chosen for measured
 tracks the same way, jointly with w.
 
-Choice by cross-validation of the *simulation* error.  For each candidate (w, k) of a grid: fit on
+Choice by cross-validation of the *simulation* error. For each candidate (w, k) of a grid: fit on
 all tracks but one, predict the held-out track -- its manoeuvre at its measured condition, closed
 loop, aligned at the execute (engine/condition.py; a track that is no turning circle or zig-zag is
-replayed with its measured rudder and rps instead) -- and score the normalised RMS error of psi,
-r, u, v (a diverged simulation scores 10); the mean over the held-out tracks is the candidate's
-score (one track: in-sample).  A candidate whose
-fit on all tracks diverges on a standard manoeuvre (35 deg turns, 10/10 and 20/20 zig-zags, both
-sides, as `predict` runs them; a turn must also reach 180 deg towards its rudder with a positive
-tactical diameter) or on a
-track's own manoeuvre at its measured condition is not eligible.  The eligible
-candidate with the lowest score is the reference; of the candidates within one standard error of
-it (over the held-out tracks) the least regularised is taken (smallest k, then smallest w): the
-regularisation biases what the cross-validation cannot see -- the extrapolation to large drift,
-e.g. a turning circle from zig-zags -- so it is used only as far as it measurably helps.  A residual criterion
-(GCV, L-curve) cannot be used: the errors-in-variables bias *lowers* the equation residual, so it
-would always choose the free fit.
+replayed with its measured rudder and rps instead) -- and score the normalised RMS error of psi, r,
+u, v (a diverged simulation scores 10); the mean over the held-out tracks is the candidate's score
+(one track: in-sample). A candidate whose fit on all tracks diverges on a standard manoeuvre (35 deg
+turns, 10/10 and 20/20 zig-zags, both sides, as `predict` runs them, at the tracks' measured
+condition and at the ship file's; a turn must also reach 180 deg towards its rudder with a positive
+tactical diameter) or on a track's own manoeuvre at its measured condition is not eligible. The
+eligible candidate with the lowest score is the reference; of the candidates within one standard
+error of it (over the held-out tracks) the least regularised is taken (smallest k, then smallest w):
+the regularisation biases what the cross-validation cannot see -- the extrapolation to large drift,
+e.g. a turning circle from zig-zags -- so it is used only as far as it measurably helps.  A residual
+criterion (GCV, L-curve) cannot be used: the errors-in-variables bias *lowers* the equation
+residual, so it would always choose the free fit.
 """
 from __future__ import annotations
 
@@ -250,11 +249,14 @@ def _conditions(tracks, ship) -> list:
         rpss.append(c.rps)
     speed = float(np.median(speeds)) if speeds else ship.approach_speed
     rps = float(np.median(rpss)) if rpss else None
-    std = [(f"{lab}", man, speed, rps, None) for lab, man in (
-        # as `predict` runs them by default (turns to 720 deg, zig-zags to the 5th reversal)
-        ("35 deg turn to starboard", TurningCircle(35, "starboard")), ("35 deg turn to port", TurningCircle(35, "port")),
-        ("10/10 zig-zag to starboard", ZigZag(10, first="starboard")), ("10/10 zig-zag to port", ZigZag(10, first="port")),
-        ("20/20 zig-zag to starboard", ZigZag(20, first="starboard")), ("20/20 zig-zag to port", ZigZag(20, first="port")))]
+    # as `predict` runs them by default (turns to 720 deg, zig-zags to the 5th reversal), at the
+    # tracks' measured condition and at the ship file's (its approach speed, rps trimmed for it)
+    mans = (("35 deg turn to starboard", TurningCircle(35, "starboard")), ("35 deg turn to port", TurningCircle(35, "port")),
+            ("10/10 zig-zag to starboard", ZigZag(10, first="starboard")), ("10/10 zig-zag to port", ZigZag(10, first="port")),
+            ("20/20 zig-zag to starboard", ZigZag(20, first="starboard")), ("20/20 zig-zag to port", ZigZag(20, first="port")))
+    std = [(f"{lab} at the tracks' condition", man, speed, rps, None) for lab, man in mans]
+    if ship.hull is not None:
+        std += [(f"{lab} at the ship file's condition", man, None, None, None) for lab, man in mans]
     return std + own
 
 

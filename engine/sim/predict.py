@@ -7,14 +7,14 @@ from .. import columns as C
 from ..errors import InputError, warn
 from ..ship import Ship
 from ..track import Track
-from .models import FittedModel
+from .models import FittedModel, MMGModel
 from .simulate import Schedule, SimResult, simulate
 
 
 def _model_for(result, ship: Ship) -> FittedModel:
     """The fitted model of a coefficient set for `ship`, refusing a set fitted for another ship (its
     SI coefficients belong to that ship's size and mass) and warning about unresolved directions."""
-    if isinstance(result, FittedModel):
+    if isinstance(result, (FittedModel, MMGModel)):
         return result
     if getattr(result, "ship", ship.name) != ship.name:
         raise InputError(f"the coefficient set was fitted for ship '{result.ship}', not '{ship.name}': its SI "

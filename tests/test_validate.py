@@ -1,0 +1,109 @@
+"""Prediction at the measured condition and `shipid validate`, on tracks whose execution is known.
+
+The tracks are simulated with an execution that differs from the ship file's nominal one (another
+speed, rps, rudder rate, reversals late past the switching heading); `measured_condition` must read
+it back, and a prediction at that condition must reproduce the track.  The CLI part runs on the
+second, differently proportioned test ship, given by its TOML path only.
+"""
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+import shipid
+import shipid.engine.sim
+from shipid.engine.condition import measured_condition, predict_like
+from shipid.engine.errors import InputError
+from shipid.engine.metrics import track_metrics
+from shipid.engine.validate import parse_tolerance, validate
+
+FERRY = Path(__file__).resolve().parent / "ships" / "ferry.toml"
+
+
+@pytest.fixture(scope="module")
+def ship():
+    return shipid.load_ship("kvlcc2")
+
+
+@pytest.fixture(scope="module")
+def executed(ship):
+    """A 20/20 zig-zag at 7.5 m/s, 1.6 rps, rudder rate 3 deg/s, reversals 1.0 / 0.5 deg late."""
+    man = shipid.ZigZag(20, first="port", late_deg=(1.0, 0.5))
+    return shipid.simulate(ship, man, speed=7.5, rps=1.6, rudder_rate=math.radians(3.0), dt=0.5).track
+
+
+def test_measured_condition_reads_the_execution_back(ship, executed):
+    """Speed to 0.5 % (the approach is straight and steady), rps exactly (constant column), rudder
+    rate to 1 % (line through the ramp samples), reversal lateness to 0.05 deg (heading change at the
+    reversal, interpolated between 1 s... here 0.5 s samples)."""
+    c = measured_condition(executed, ship)
+    assert c.kind == "zigzag" and c.manoeuvre.first == "port" and c.manoeuvre.rudder_deg == 20
+    assert c.speed == pytest.approx(7.5, rel=5e-3) and c.rps == 1.6
+    assert math.degrees(c.rudder_rate) == pytest.approx(3.0, rel=0.01)
+    late = c.manoeuvre.late_deg
+    assert late[0] == pytest.approx(1.0, abs=0.05) and all(x == pytest.approx(0.5, abs=0.05) for x in late[1:])
+
+
+def test_prediction_at_the_measured_condition_reproduces_the_track(ship, executed):
+    """With the true model (MMG), the prediction at the condition read from the track reproduces the
+    track's overshoots to 0.05 deg (what the condition read-back resolves), while the nominal
+    prediction (ship-file speed, trimmed rps, ship rudder rate, on-time reversals) is off by more
+    than 0.5 deg -- that is what --like is for.  A fitted set at that condition stays within its own
+    fit error (1 deg; thesis §8.1 class) and validate reports it."""
+    meas = track_metrics(executed, ship.L)["overshoot_deg"]
+    like, cond = predict_like(shipid.engine.sim.MMGModel(ship), executed, ship, dt=0.5)
+    got = track_metrics(like.track, ship.L)["overshoot_deg"]
+    for a, b in zip(meas[:3], got[:3]):
+        assert b == pytest.approx(a, abs=0.05)
+    nominal = track_metrics(shipid.simulate(ship, shipid.ZigZag(20, first="port"), dt=0.5).track, ship.L)["overshoot_deg"]
+    assert max(abs(a - b) for a, b in zip(meas[:3], nominal[:3])) > 0.5
+    train = [shipid.simulate(ship, m, dt=0.5).track for m in
+             (shipid.ZigZag(10), shipid.ZigZag(20, first="port"), shipid.TurningCircle(35), shipid.ZigZag(20))]
+    res = shipid.fit(train, ship, h=1.0)
+    val = validate(res, [executed], ship, dt=0.5)
+    tv = val.tracks[0]
+    assert not tv.run("prediction").diverged and tv.run("prediction").rms["psi_deg"] < 1.0
+    assert "overshoot 1 (deg)" in val.table() and val.exceeded({"overshoot": 1.0}) == []
+    assert val.exceeded({"overshoot": 0.001})
+
+
+def test_tolerance_spec_and_bad_input(ship):
+    assert parse_tolerance("overshoot=1,td=5%,psi_rms=2") == {"overshoot": 1.0, "td": 5.0, "psi_rms": 2.0}
+    with pytest.raises(InputError, match="unknown figure 'tdd'"):
+        parse_tolerance("tdd=3")
+    tr = shipid.read_track(shipid.sample_tracks_dir() / "zigzag_10_10_starboard.csv")
+    bare = shipid.Track(tr.data.drop(columns=["n_rps"]), tr.meta)
+    with pytest.raises(InputError, match="no column 'n_rps'"):
+        measured_condition(bare, ship)
+    res = shipid.fit([tr], ship, "linear", h=1.0)
+    with pytest.raises(InputError, match="n_rps"):
+        shipid.replay(res, bare)
+
+
+def test_second_ship_by_path_through_simulate_fit_predict_validate(cli, tmp_path):
+    """A ship of the user's own, given only as a TOML path: simulate, then metrics/fit/predict/validate
+    find it again from the track metadata and the coefficient file; validate writes JSON, PNG and
+    HTML and exits 1 when a tolerance is exceeded."""
+    def run(*a):
+        r = cli(*a, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+    run("simulate", "--ship", FERRY, "--manoeuvre", "zigzag", "--rudder", "20", "--out", "zz.csv")
+    run("simulate", "--ship", FERRY, "--manoeuvre", "turning", "--out", "turn.csv")
+    assert json.loads(run("metrics", "zz.csv", "--json"))["L_m"] == 100.0       # found test_ferry by itself
+    assert "for ship 'test_ferry'" in run("fit", "zz.csv", "turn.csv", "--out", "c.json")
+    out = run("predict", "c.json", "--manoeuvre", "turning", "--side", "port", "--out", "p.csv")
+    assert "used: speed 9 m/s (ship file), rps 3.667 (trimmed" in out and "rudder rate 4 deg/s" in out
+    run("predict", "c.json", "--ship", FERRY, "--manoeuvre", "zigzag", "--out", "p2.csv")
+    out = run("predict", "c.json", "--like", "zz.csv", "--out", "like.csv")
+    assert "measured condition of zz: zig-zag 20/20" in out
+    doc = json.loads(run("validate", "c.json", "zz.csv", "turn.csv", "--json", "--png", "v.png", "--html", "v.html"))
+    assert [t["track"] for t in doc["tracks"]] == ["zz", "turn"]
+    zz = doc["tracks"][0]
+    assert abs(zz["prediction"]["figures"]["overshoot_deg"][0] - zz["measured"]["overshoot_deg"][0]) < 0.5
+    assert (tmp_path / "v.png").read_bytes()[:4] == b"\x89PNG" and b"plotly" in (tmp_path / "v.html").read_bytes()
+    r = cli("validate", "c.json", "zz.csv", "--tolerance", "overshoot=0.0001", cwd=tmp_path)
+    assert r.returncode == 1 and "tolerance exceeded" in r.stderr
+    r = cli("validate", "c.json", "zz.csv", "--tolerance", "speed=1", cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
