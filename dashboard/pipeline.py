@@ -171,8 +171,8 @@ class Pipeline:
         return key, df
 
     def fit_settings(self, s: Settings, n_terms: dict) -> FitSettings:
-        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=None if s.ridge is None else float(s.ridge), xg=s.xg, added_mass=s.added_mass,
-                    solver=s.solver, rcond_eq=tuple((eq, s.rcond_for(eq)) for eq in EQS))
+        base = dict(h=s.h, filter=s.filter, known=s.known, ridge=None if s.ridge is None else float(s.ridge), xg=s.xg,
+                    added_mass=s.added_mass, solver=s.solver, rcond_eq=tuple((eq, s.rcond_for(eq)) for eq in EQS))
         if s.truncation == "rank" and s.solver == "svd":
             rk = dict(s.rank)
             base["rank"] = tuple((eq, int(min(max(0, rk.get(eq, n_terms[eq])), n_terms[eq])))
