@@ -1,6 +1,7 @@
 """The README stays true: its two commands match .ci/run, and its mapping example loads."""
 import json
 import re
+from pathlib import Path
 
 from conftest import ROOT
 
@@ -72,3 +73,31 @@ def test_every_field_the_reader_accepts_is_documented(tmp_path):
     p = tmp_path / "x.toml"
     p.write_text(preset_toml("kvlcc2"))
     assert load_ship(str(p)).particulars.C_b == 0.81
+
+
+def test_readme_command_line_examples_run(tmp_path):
+    """Every command of the README's "Command line" block, run as written with bash in an empty
+    folder (the dashboard, which serves until stopped, is only checked to parse its arguments)."""
+    import os
+    import subprocess
+    import sys
+
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Command line", 1)[1]
+    block = re.findall(r"```bash\n(.*?)\n```", block, re.S)[0]
+    commands = [c.strip() for c in block.replace("\\\n", " ").splitlines() if c.strip()]
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    assert commands[0].startswith("shipid samples --out sample_tracks")
+    ran = 0
+    for cmd in commands:
+        cmd = cmd.split("  #")[0].strip()
+        if cmd.startswith("shipid dashboard"):
+            from shipid.engine.cli import build_parser
+
+            args = build_parser().parse_args(cmd.split()[1:])
+            assert args.command == "dashboard"
+            continue
+        r = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, f"{cmd}\n{r.stdout[-1500:]}\n{r.stderr}"
+        ran += 1
+    assert ran >= 9 and (tmp_path / "validation.png").is_file() and (tmp_path / "coeffs.csv").is_file()
