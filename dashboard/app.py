@@ -116,12 +116,33 @@ def _urls(host: str, port: int) -> list[str]:
 
 
 def load_inputs(tracks_dir, ship_name):
-    """The ship and the tracks to serve: `tracks_dir`, or the sample tracks installed with shipid."""
-    ship = load_ship(ship_name or "kvlcc2")
-    return ship, tracks_in_dir(tracks_dir if tracks_dir is not None else sample_tracks_dir())
+    """The ship and the tracks to serve: `tracks_dir` (any track files: shipid CSV, SIMMAN .dat, ...),
+    or the sample tracks installed with shipid.  Without a ship name the ship is the one most tracks
+    name (a preset or ship file, engine.ship.resolve_ship); tracks at another scale than the ship
+    (e.g. the full-scale MARIN runs beside the HSVA model tests) are left out with a notice."""
+    from collections import Counter
+
+    from shipid.engine.errors import warn
+    from shipid.engine.ship import resolve_ship
+
+    tracks = tracks_in_dir(tracks_dir if tracks_dir is not None else sample_tracks_dir())
+    if ship_name:
+        ship = load_ship(ship_name)
+    else:
+        named = Counter(t.meta.ship for t in tracks if t.meta.ship)
+        common = named.most_common(1)[0][0] if named else None
+        ship = resolve_ship(None, [t for t in tracks if t.meta.ship == common][:1], check=False)
+    keep = [t for t in tracks if not t.meta.scale or abs(t.meta.scale / ship.scale - 1) <= 1e-6]
+    for t in tracks:
+        if t not in keep:
+            warn(f"track '{t.name}' is at scale 1:{t.meta.scale:g}, ship '{ship.name}' at 1:{ship.scale:g}: "
+                 "left out (open it with a ship of its scale, --ship)")
+    if not keep:
+        raise InputError(f"no track at the scale of ship '{ship.name}' (1:{ship.scale:g})")
+    return ship, keep
 
 
-def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str = "kvlcc2"):
+def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str | None = None):
     """Start the server (non-blocking); returns (server, dashboard)."""
     import viser
     ship, tracks = load_inputs(tracks_dir, ship_name)
@@ -134,7 +155,7 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str = "kvlcc2") -> None:
+def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str | None = None) -> None:
     """Serve the dashboard, print its URL and block until Ctrl-C."""
     server, dash = serve(host, port, tracks_dir, ship_name)
     try:                                  # `kill` stops it like Ctrl-C (only possible in the main thread)

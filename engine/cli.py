@@ -380,7 +380,7 @@ def build_parser():
     d.add_argument("--port", type=int, default=8080)
     d.add_argument("--tracks", default=None, metavar="DIR",
                    help="folder of tracks (default: the sample tracks installed with shipid)")
-    d.add_argument("--ship", default="kvlcc2")
+    d.add_argument("--ship", default=None, help="ship preset or TOML path (default: the one the tracks name)")
     d.set_defaults(func=cmd_dashboard)
     return p
 

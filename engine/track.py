@@ -27,10 +27,11 @@ class TrackMeta:
         return dict(self.extra).get(key, default)
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)
 class Track:
     """A manoeuvre's time series: `data` (SI columns of engine/columns.py: t_s, x_m, y_m, psi_rad,
-    delta_rad, n_rps, ...; rudder positive to starboard) and `meta` (name, ship, scale, source)."""
+    delta_rad, n_rps, ...; rudder positive to starboard) and `meta` (name, ship, scale, source).
+    Tracks compare by identity (two tracks with equal data are still two tracks)."""
     data: pd.DataFrame
     meta: TrackMeta
     path: str | None = field(default=None, compare=False)   # the file it was read from, if any
