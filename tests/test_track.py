@@ -232,7 +232,7 @@ def test_bad_sidecar_field(tmp_path, field, value, expect):
 def test_sidecar_not_json(tmp_path):
     p = good_csv(tmp_path, "j.csv")
     sidecar_path(p).write_text('{"name": "a",\n "scale": }')
-    with pytest.raises(InputError, match=r"j\.meta\.json: line 2: invalid JSON"):
+    with pytest.raises(InputError, match=r"j\.meta\.json: line 2, column 11: invalid JSON"):
         read_track(p)
 
 

@@ -20,6 +20,7 @@ from ..regression.settings import FitSettings
 from ..regression.solve import EquationFit, Unresolved
 from ..regression.terms import TermSet, parse_term, si_unit
 from .output import write_text
+from .text import read_json
 
 SCHEMA = "shipid.coefficients"
 VERSION = 1
@@ -155,11 +156,7 @@ def load_fit(path) -> FitResult:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise InputError(f"{path}: not valid JSON ({e})") from None
-    return from_dict(doc, where=str(path))
+    return from_dict(read_json(path, "coefficient file"), where=str(path))
 
 
 def to_csv(result: FitResult) -> str:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -15,7 +14,7 @@ from ..errors import InputError
 from ..track import Track, TrackMeta
 from .location import fail as _fail
 from .text import check_ascii as _check_ascii
-from .text import read_lines
+from .text import read_json, read_lines
 from .timebase import check_times, uniform_or_resample
 
 _DEG = math.pi / 180.0
@@ -176,15 +175,7 @@ class ColumnMapping:
     @classmethod
     def from_json(cls, path) -> "ColumnMapping":
         path = Path(path)
-        try:
-            doc = json.loads(path.read_text(encoding="utf-8-sig"))
-        except OSError as e:
-            raise InputError(f"{path}: cannot read mapping file: {e.strerror or e}") from None
-        except UnicodeDecodeError:
-            raise InputError(f"{path}: mapping file is not UTF-8 text") from None
-        except json.JSONDecodeError as e:
-            raise InputError(f"{path}: line {e.lineno}: invalid JSON: {e.msg}") from None
-        return cls.from_dict(doc, where=str(path))
+        return cls.from_dict(read_json(path, "mapping file"), where=str(path))
 
     def to_dict(self) -> dict:
         out = {"columns": {q: asdict(getattr(self, q)) for q in _QUANTITIES if getattr(self, q) is not None}}

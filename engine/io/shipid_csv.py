@@ -18,7 +18,7 @@ from .. import columns as C
 from ..track import Track, TrackMeta
 from .location import fail as _loc_fail
 from .output import write_text
-from .text import check_ascii, read_text
+from .text import check_ascii, read_json, read_text
 
 TRACK_SCHEMA = "shipid.track/1"
 SIDECAR_SUFFIX = ".meta.json"
@@ -234,16 +234,7 @@ def _freeze(v):
 
 
 def _load_json(path: Path):
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
-    except UnicodeDecodeError:
-        _fail(path, "not a UTF-8 text file")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as e:
-        _fail(path, f"invalid JSON: {e.msg}", line=e.lineno)
+    return read_json(path, "sidecar" if str(path).endswith(SIDECAR_SUFFIX) else "file")
 
 
 def _read_sidecar(side: Path) -> dict:

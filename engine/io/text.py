@@ -100,3 +100,17 @@ def check_ascii(path, line_no: int, text: str):
         if ord(ch) > 127:
             _fail(path, f"non-ASCII character {ch!r} (U+{ord(ch):04X}) in a numeric data row",
                   line=line_no, col=j + 1)
+
+
+def read_json(path, what: str = "file"):
+    """A JSON document, read under the same policy (strict UTF-8, BOM dropped); InputError naming the
+    file, line and column of a syntax error (or a nesting too deep to be a shipid file)."""
+    import json
+
+    text = read_text(path, "utf-8")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        _fail(path, f"invalid JSON in this {what}: {e.msg}", line=e.lineno, col=e.colno)
+    except RecursionError:
+        _fail(path, f"this {what} nests JSON too deeply to be a shipid file")

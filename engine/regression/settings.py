@@ -20,32 +20,28 @@ def _parse_ridge(text: str):
     return None if text.strip().lower() == "auto" else parse_number(text, "--ridge", nonneg=True)
 
 
+def _per_equation(spec: str, what: str, form: str, parse) -> tuple:
+    """'X=a,Y=b' -> (('X', parse(a)), ('Y', parse(b))); InputError naming `what` otherwise."""
+    out = []
+    for part in spec.split(","):
+        eq, _, val = part.partition("=")
+        eq = eq.strip()
+        if eq not in EQUATIONS:
+            raise InputError(f"{what} '{spec}': expected {form}, got '{part}'")
+        out.append((eq, parse(val, f"{what} {eq}")))
+    return tuple(out)
+
+
 def parse_rcond(text: str) -> dict:
     """'1e-6' -> rcond; 'X=1e-9,Y=1e-6' -> per-equation thresholds (rcond_eq)."""
     if "=" not in text:
         return {"rcond": parse_number(text, "--rcond")}
-    out = []
-    for part in text.split(","):
-        eq, _, val = part.partition("=")
-        eq = eq.strip()
-        if eq not in EQUATIONS:
-            raise InputError(f"--rcond '{text}': expected X=r,Y=r,N=r, got '{part}'")
-        out.append((eq, parse_number(val, f"--rcond {eq}")))
-    return {"rcond_eq": tuple(out)}
+    return {"rcond_eq": _per_equation(text, "--rcond", "X=r,Y=r,N=r", parse_number)}
 
 
 def parse_rank(spec: str | None) -> tuple:
     """'X=5,Y=10,N=10' -> (('X', 5), ('Y', 10), ('N', 10))."""
-    if not spec:
-        return ()
-    out = []
-    for part in spec.split(","):
-        eq, _, n = part.partition("=")
-        eq = eq.strip()
-        if eq not in EQUATIONS:
-            raise InputError(f"rank '{spec}': expected X=n,Y=n,N=n with n >= 0, got '{part}'")
-        out.append((eq, parse_int(n, f"rank '{spec}' ({eq})")))
-    return tuple(out)
+    return _per_equation(spec, "rank", "X=n,Y=n,N=n with n >= 0", parse_int) if spec else ()
 
 
 @dataclass(frozen=True)

@@ -274,13 +274,10 @@ class TermSet:
     @classmethod
     def from_file(cls, path, name: str | None = None) -> "TermSet":
         """Read a text file: one name per line or comma-separated; ``#`` starts a comment."""
+        from ..io.text import read_text  # the one encoding policy (strict UTF-8, errors located)
+
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"coefficient list file {str(p)!r}: cannot read ({exc.strerror})") from exc
-        except UnicodeDecodeError as exc:
-            raise InputError(f"coefficient list file {str(p)!r}: not UTF-8 text") from exc
+        text = read_text(p, "utf-8")
         pairs = _names_from_text(text, str(p))
         if not pairs:
             raise InputError(f"coefficient list file {str(p)!r}: no coefficient names found")

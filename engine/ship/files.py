@@ -131,13 +131,10 @@ def load_ship(name_or_path: str) -> Ship:
     """Load a preset by name (engine/ship/presets/NAME.toml) or a TOML file by path."""
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.exists():
+        from ..io.text import read_text  # the one encoding policy (strict UTF-8, errors located)
+
         where = str(path.name)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"{path}: cannot read the ship file: {exc.strerror or exc}") from None
-        except UnicodeDecodeError as exc:
-            raise InputError(f"{path}: not a UTF-8 text file (byte {exc.start}): save the ship file as UTF-8") from None
+        text = read_text(path, "utf-8")
     else:
         res = _presets() / f"{name_or_path}.toml"
         if "/" in str(name_or_path) or not res.is_file():
