@@ -115,7 +115,7 @@ def _urls(host: str, port: int) -> list[str]:
     return [f"http://{host}:{port}"]
 
 
-def load_inputs(tracks_dir, ship_name):
+def load_inputs(tracks_dir, ship_name, mapping=None):
     """The ship and the tracks to serve: `tracks_dir` (any track files: shipid CSV, SIMMAN .dat, ...),
     or the sample tracks installed with shipid.  Without a ship name the ship is the one most tracks
     name (a preset or ship file, engine.ship.resolve_ship); tracks at another scale than the ship
@@ -125,7 +125,7 @@ def load_inputs(tracks_dir, ship_name):
     from shipid.engine.errors import warn
     from shipid.engine.ship import resolve_ship
 
-    tracks = tracks_in_dir(tracks_dir if tracks_dir is not None else sample_tracks_dir())
+    tracks = tracks_in_dir(tracks_dir if tracks_dir is not None else sample_tracks_dir(), mapping=mapping)
     if ship_name:
         ship = load_ship(ship_name)
     else:
@@ -142,10 +142,10 @@ def load_inputs(tracks_dir, ship_name):
     return ship, keep
 
 
-def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str | None = None):
+def serve(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str | None = None, mapping=None):
     """Start the server (non-blocking); returns (server, dashboard)."""
     import viser
-    ship, tracks = load_inputs(tracks_dir, ship_name)
+    ship, tracks = load_inputs(tracks_dir, ship_name, mapping)
     server = viser.ViserServer(host=host, port=int(port), label="shipid", verbose=False)
     dash = Dashboard(server, tracks, ship)
     return server, dash
@@ -155,9 +155,10 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str | None = None) -> None:
+def main(host: str = "127.0.0.1", port: int = 8080, tracks_dir=None, ship_name: str | None = None,
+         mapping=None) -> None:
     """Serve the dashboard, print its URL and block until Ctrl-C."""
-    server, dash = serve(host, port, tracks_dir, ship_name)
+    server, dash = serve(host, port, tracks_dir, ship_name, mapping)
     try:                                  # `kill` stops it like Ctrl-C (only possible in the main thread)
         signal.signal(signal.SIGTERM, _interrupt)
     except ValueError:

@@ -308,7 +308,7 @@ def cmd_validate(args):
 def cmd_dashboard(args):
     from shipid.dashboard.app import main as run_dashboard  # lazy: viser/plotly only for this command
 
-    run_dashboard(args.host, args.port, args.tracks, args.ship)
+    run_dashboard(args.host, args.port, args.tracks, args.ship, args.mapping)
     return 0
 
 
@@ -381,6 +381,8 @@ def build_parser():
     d.add_argument("--tracks", default=None, metavar="DIR",
                    help="folder of tracks (default: the sample tracks installed with shipid)")
     d.add_argument("--ship", default=None, help="ship preset or TOML path (default: the one the tracks name)")
+    d.add_argument("--mapping", metavar="MAP.json", help="column mapping for the logs in --tracks that are not "
+                                                         "shipid CSV or SIMMAN files (README)")
     d.set_defaults(func=cmd_dashboard)
     return p
 

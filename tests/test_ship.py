@@ -70,3 +70,14 @@ def test_derived_ship_file_takes_its_approach_speed(tmp_path):
     assert load_ship(str(f)).approach_speed == 0.9
     f.write_text('name = "l7"\nbase = "kvlcc2"\nscale = 45.714\nrho = 1000.0\n')
     assert load_ship(str(f)).approach_speed == pytest.approx(full.approach_speed / 45.714 ** 0.5, rel=1e-12)
+
+
+def test_ship_file_missing_field_is_one_line_naming_it(cli, tmp_path):
+    """A ship file without a required field: one line on stderr, exit 2, naming file, section, field."""
+    from shipid.engine.ship import preset_toml
+
+    p = tmp_path / "mine.toml"
+    p.write_text(preset_toml("kvlcc2").replace("f_alpha = 2.747\n", ""))
+    r = cli("simulate", "--ship", p, "--manoeuvre", "turning", "--out", tmp_path / "t.csv")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "mine.toml [rudder]: missing field 'f_alpha'" in r.stderr
