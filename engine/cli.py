@@ -120,6 +120,19 @@ def _finish_run(res, args, what: str) -> int:
     return 0
 
 
+def _progress():
+    """A one-line progress display on stderr for long library work (only on a terminal)."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(frac: float, text: str) -> None:
+        sys.stderr.write(f"\r  {100 * frac:5.1f} % {text[:70]:<70}")
+        if frac >= 1:
+            sys.stderr.write("\r" + " " * 80 + "\r")
+        sys.stderr.flush()
+    return show
+
+
 def _json_default(o):
     if isinstance(o, float) and not math.isfinite(o):
         return None
@@ -193,7 +206,7 @@ def cmd_fit(args):
         check_output(args.csv, args.force)
     tracks = _load_tracks(args.tracks, args.format, args.mapping)
     ship = resolve_ship(args.ship, tracks, check=False)      # fit() checks the tracks against it
-    result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights)
+    result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights, progress=_progress())
     save_fit(result, args.out, overwrite=args.force)
     if args.csv:
         save_csv(result, args.csv, overwrite=args.force)
