@@ -241,7 +241,7 @@ def fit(tracks: "Track | Sequence[Track]", ship: "str | Ship | None" = None, ter
 
     for e in res.equations:            # the advice a notebook user must not miss (the CLI prints it)
         for w in e.warnings:
-            if "errors-in-variables" in w or "homogeneous" in w:
+            if "wrong sign" in w or "is close to -" in w or "homogeneous" in w:
                 warn(f"equation {e.equation}: {w}")
     return res
 

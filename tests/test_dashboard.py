@@ -312,7 +312,7 @@ def test_plan_view_draws_contours_every_interval(session):
 
 
 def test_main_signature_and_urls():
-    assert list(inspect.signature(app_mod.main).parameters) == ["host", "port", "tracks_dir", "ship_name"]
+    assert list(inspect.signature(app_mod.main).parameters) == ["host", "port", "tracks_dir", "ship_name", "mapping"]
     assert any("127.0.0.1" in u for u in app_mod._urls("0.0.0.0", 8080))
     assert app_mod._urls("127.0.0.1", 9000) == ["http://127.0.0.1:9000"]
 

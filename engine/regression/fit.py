@@ -219,7 +219,7 @@ def solve_systems(systems: Sequence[EquationSystem], settings: FitSettings, rows
     return out
 
 
-def _warnings(ef: EquationFit, sy: EquationSystem, ship: Ship, mode: str) -> tuple:
+def _warnings(ef: EquationFit, sy: EquationSystem, ship: Ship, mode: str, measured: bool = True) -> tuple:
     """Warnings a user can act on: a homogeneous equation; the errors-in-variables symptom (an added
     mass of the wrong sign or near -+m, from noise in the differentiated accelerations)."""
     out = []
@@ -239,8 +239,10 @@ def _warnings(ef: EquationFit, sy: EquationSystem, ship: Ship, mode: str) -> tup
                 "is close to -" + ("I_z" if acc == "rdot" else "m")
             fix = ("use --added-mass ridge or --added-mass prior (Python: added_mass='ridge')" if mode == "fit"
                    else "the data do not support it: check the tracks or use --added-mass prior")
-            out.append(f"{n_} = {v_:.4g} {unit} {what}: the errors-in-variables symptom of noisy accelerations "
-                       f"(the same noise on both sides of the equation); {fix}")
+            why = ("the errors-in-variables symptom of noisy accelerations (the same noise on both sides of the "
+                   "equation)" if measured else "the data do not determine it (too little acceleration in this "
+                   "direction, or a term set that cannot represent the motion: add a manoeuvre that excites it)")
+            out.append(f"{n_} = {v_:.4g} {unit} {what}: {why}; {fix}")
     return tuple(out)
 
 
@@ -279,7 +281,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
     eqs = []
     coeffs, primed = {}, {}
     for ef, sy in zip(solve_systems(systems, used, prior=am.prior), systems):
-        w = _warnings(ef, sy, ship, am.mode)
+        w = _warnings(ef, sy, ship, am.mode, measured=bool(data.attrs.get("measured")))
         if w:
             ef = replace(ef, warnings=ef.warnings + w)
         eqs.append(ef)
