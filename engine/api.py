@@ -120,16 +120,11 @@ def write_coefficients(result: "FitResult", path: "str | Path", *, overwrite: bo
                        csv: "str | Path | None" = None) -> Path:
     """Write a coefficient set as JSON (exact round trip) and optionally its table as CSV.  Both
     targets are checked before either is written; each write is atomic."""
-    from .io.coeffile import save_csv, save_fit
-    from .io.output import check_output
+    from .io.coeffile import to_csv, to_json
+    from .io.output import write_files
 
-    check_output(path, overwrite, "overwrite=True")
-    if csv is not None:
-        check_output(csv, overwrite, "overwrite=True")
-    out = save_fit(result, path, overwrite=overwrite)
-    if csv is not None:
-        save_csv(result, csv, overwrite=overwrite)
-    return out
+    items = [(path, to_json(result) + "\n")] + ([(csv, to_csv(result))] if csv is not None else [])
+    return write_files(items, overwrite, "overwrite=True")[0]
 
 
 def simulate(ship: "str | Ship", manoeuvre="turning", **kw) -> "SimResult":

@@ -22,6 +22,7 @@ from .errors import InputError, ShipidWarning
 EXIT_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_TOLERANCE = 1
+EXIT_INTERNAL = 70          # EX_SOFTWARE
 FORMATS = ("auto", "shipid", "simman-hsva", "simman-marin", "mapped")   # = engine.io.FORMATS (test_options)
 MANOEUVRES = ("turning", "zigzag", "acceleration")                      # = engine.sim.MANOEUVRES
 
@@ -112,7 +113,10 @@ def _finish_run(res, args, what: str) -> int:
     """Write the simulated track; exit status 3 (with the reason) if the run diverged."""
     from .io import write_track
 
-    write_track(res.track, args.out, overwrite=args.force)
+    if res.diverged and len(res.track) < 2:
+        sys.stderr.write(f"shipid: {what} {res.reason} (nothing written: the run stopped within its first step)\n")
+        return EXIT_DIVERGED
+    write_track(res.track, args.out, overwrite=args.force, flag="--force")
     print(f"wrote {args.out}: {len(res.track)} rows, {res.track.data['t_s'].iloc[-1]:.1f} s")
     if res.diverged:
         sys.stderr.write(f"shipid: {what} {res.reason} (partial track written, marked 'diverged')\n")
@@ -133,10 +137,24 @@ def _progress():
     return show
 
 
-def _json_default(o):
+def json_ready(o):
+    """A copy of `o` that is valid JSON: non-finite floats become null, tuples lists, numpy
+    scalars Python numbers (Python's json would write NaN / Infinity, which is not JSON)."""
+    import numpy as np
+
+    if isinstance(o, dict):
+        return {str(k): json_ready(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_ready(v) for v in o]
+    if isinstance(o, np.generic):
+        o = o.item()
     if isinstance(o, float) and not math.isfinite(o):
         return None
-    raise TypeError(type(o).__name__)
+    return o
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(json_ready(obj), allow_nan=False))
 
 
 # ------------------------------------------------------------------------ commands
@@ -159,7 +177,7 @@ def cmd_metrics(args):
     ship = resolve_ship(args.ship, [track])
     m = track_metrics(track, ship.L)
     if args.json:
-        print(json.dumps(m, default=_json_default))
+        _print_json(m)
     else:
         for k, v in m.items():
             if k == "imo":
@@ -173,13 +191,13 @@ def cmd_metrics(args):
 def cmd_samples(args):
     from .samples import write_samples
 
-    paths = write_samples(args.out, ship_name=args.ship, overwrite=args.force)
+    paths = write_samples(args.out, ship_name=args.ship, overwrite=args.force, flag="--force")
     print(f"wrote {len(paths)} sample tracks to {args.out}")
     return 0
 
 
 def cmd_fit(args):
-    from .io.coeffile import load_fit, save_csv, save_fit
+    from .io.coeffile import load_fit
     from .io.output import check_output
     from .options import parse_number
     from .regression import FitSettings, fit, term_set
@@ -207,9 +225,11 @@ def cmd_fit(args):
     tracks = _load_tracks(args.tracks, args.format, args.mapping)
     ship = resolve_ship(args.ship, tracks, check=False)      # fit() checks the tracks against it
     result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights, progress=_progress())
-    save_fit(result, args.out, overwrite=args.force)
-    if args.csv:
-        save_csv(result, args.csv, overwrite=args.force)
+    from .io.coeffile import to_csv, to_json
+    from .io.output import write_files
+
+    outputs = [(args.out, to_json(result) + "\n")] + ([(args.csv, to_csv(result))] if args.csv else [])
+    write_files(outputs, overwrite=args.force, flag="--force")      # both or neither
     print(result.summary())
     print(f"\nwrote {args.out}")
     return 0
@@ -297,7 +317,7 @@ def cmd_validate(args):
                         definition=dict(result.provenance).get("ship_definition"), check=False)
     val = validate(result, tracks, ship, dt=args.dt, name=Path(args.coeffs).name)
     if args.json:
-        print(json.dumps(val.to_dict(), default=_json_default, allow_nan=True).replace("NaN", "null"))
+        _print_json(val.to_dict())
     else:
         print(val.table())
     if args.png or args.html:
@@ -328,7 +348,8 @@ def cmd_dashboard(args):
 def build_parser():
     from .regression.settings import FitSettings
 
-    p = _Parser(prog="shipid", description="Hydrodynamic coefficients from ship tracks (MMG, SVD).")
+    p = _Parser(prog="shipid", description="Hydrodynamic coefficients from ship tracks (MMG, SVD). "
+                "Errors are one line (exit 2); add --debug anywhere for the traceback.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("simulate", help="simulate a manoeuvre with the ship's MMG model")
@@ -407,17 +428,37 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
+#: exceptions a user's files, arguments or machine can cause, beside InputError: one line, exit 2
+_USER_FAULTS = (OSError, MemoryError, RecursionError, UnicodeError, OverflowError)
+
+
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    if debug:
+        argv.remove("--debug")
     args = build_parser().parse_args(argv)
     warnings.showwarning = _show_warning
     warnings.simplefilter("always", ShipidWarning)
     try:
         return args.func(args)
-    except InputError as e:
-        sys.stderr.write(f"shipid: error: {' '.join(str(e).split())}\n")
-        return EXIT_INPUT
     except KeyboardInterrupt:
         return 130
+    except Exception as e:                         # noqa: BLE001 - the one error path of the CLI
+        if debug:
+            raise
+        msg = " ".join(str(e).split()) or e.__class__.__name__
+        if isinstance(e, InputError):
+            sys.stderr.write(f"shipid: error: {msg}\n")
+            return EXIT_INPUT
+        if isinstance(e, _USER_FAULTS):
+            where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+            what = getattr(e, "strerror", None) or msg
+            sys.stderr.write(f"shipid: error: {where}{what} ({e.__class__.__name__})\n")
+            return EXIT_INPUT
+        sys.stderr.write(f"shipid: internal error: {e.__class__.__name__}: {msg} (this is a bug: please report it with "
+                         f"the output of the same command with --debug)\n")
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from .io import write_manifest, write_track
+from .errors import InputError
+from .io.manifest import MANIFEST_NAME, manifest_text
+from .io.output import write_files
+from .io.shipid_csv import track_files
 from .ship import load_ship
 from .sim import Acceleration, TurningCircle, ZigZag, simulate
 from .track import Track
@@ -41,11 +44,17 @@ def sample_tracks(ship_name: str = "kvlcc2") -> list[Track]:
     return out
 
 
-def write_samples(directory, ship_name: str = "kvlcc2", overwrite: bool = False) -> list[Path]:
+def write_samples(directory, ship_name: str = "kvlcc2", overwrite: bool = False,
+                  flag: str = "overwrite=True") -> list[Path]:
+    """Write the sample tracks and their manifest into `directory` (created), all or none: every
+    target is checked before anything is written, so an existing set is never half replaced."""
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
+    if directory.exists() and not directory.is_dir():
+        raise InputError(f"{directory}: is not a folder")
     tracks = sample_tracks(ship_name)
-    paths = [write_track(t, directory / f"{t.name}.csv", overwrite=overwrite) for t in tracks]
-    write_manifest(directory, tracks, f"{ship_name} reference tracks (MMG model, RK4 dt = {SAMPLE_DT} s), "
-                   "regenerate with `shipid samples`", overwrite=overwrite)
-    return paths
+    items = [item for t in tracks for item in track_files(t, directory / f"{t.name}.csv")]
+    items.append((directory / MANIFEST_NAME, manifest_text(directory, tracks, f"{ship_name} reference tracks (MMG "
+                  f"model, RK4 dt = {SAMPLE_DT} s), regenerate with `shipid samples`")))
+    directory.mkdir(parents=True, exist_ok=True)
+    write_files(items, overwrite, flag)
+    return [directory / f"{t.name}.csv" for t in tracks]

@@ -46,15 +46,24 @@ def write_manifest(directory, tracks, description: str, overwrite: bool = False)
     ``directory``.  Every listed file must exist."""
     directory = Path(directory)
     mpath = directory / MANIFEST_NAME
-    if mpath.exists() and not overwrite:
-        _fail(mpath, "file exists; refusing to overwrite it (pass overwrite=True to replace it)")
+    for item in tracks:
+        if isinstance(item, Track) and not (directory / f"{item.name}.csv").is_file():
+            _fail(directory / f"{item.name}.csv", f"track '{item.name}' has not been written to {directory}")
+    text = manifest_text(directory, tracks, description)
+    directory.mkdir(parents=True, exist_ok=True)
+    return write_text(mpath, text, overwrite=overwrite)
+
+
+def manifest_text(directory, tracks, description: str) -> str:
+    """The JSON text of ``directory/manifest.json`` listing `tracks` (Track objects, file
+    ``<name>.csv``, or CSV file names/paths in ``directory``, which are read)."""
+    directory = Path(directory)
+    mpath = directory / MANIFEST_NAME
     entries = []
     for item in tracks:
         if isinstance(item, Track):
             fname = f"{item.name}.csv"
             tr = item
-            if not (directory / fname).is_file():
-                _fail(directory / fname, f"track '{item.name}' has not been written to {directory}")
         else:
             p = Path(item)
             p = p if p.is_absolute() or p.parent != Path(".") else directory / p
@@ -72,7 +81,5 @@ def write_manifest(directory, tracks, description: str, overwrite: bool = False)
     dup = {f for f in files if files.count(f) > 1}
     if dup:
         _fail(mpath, f"file '{sorted(dup)[0]}' listed twice")
-    text = json.dumps({"schema": MANIFEST_SCHEMA, "description": str(description), "tracks": entries},
+    return json.dumps({"schema": MANIFEST_SCHEMA, "description": str(description), "tracks": entries},
                       indent=2, ensure_ascii=False, default=_json_default, allow_nan=False) + "\n"
-    directory.mkdir(parents=True, exist_ok=True)
-    return write_text(mpath, text, overwrite=overwrite)

@@ -30,21 +30,49 @@ def check_output(path, overwrite: bool = False, flag: str = "--force") -> Path:
     return path
 
 
-def write_text(path, text: str, overwrite: bool = False, flag: str = "overwrite=True") -> Path:
-    """Write `text` (UTF-8) to `path` atomically; refuses an existing file unless `overwrite`."""
-    path = check_output(path, overwrite, flag)
+def _temp_copy(path: Path, data) -> str:
+    """`data` (str: UTF-8 text, or bytes) written and synced to a temporary file beside `path`."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode("utf-8") if isinstance(data, str) else data)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644)                   # mkstemp makes it private; a written file is not
-        os.replace(tmp, path)
-    except OSError as e:
+    except BaseException:
         try:
             os.unlink(tmp)
         except OSError:
             pass
-        raise InputError(f"{path}: cannot write: {e.strerror or e}") from None
-    return path
+        raise
+    return tmp
+
+
+def write_files(items, overwrite: bool = False, flag: str = "overwrite=True") -> list[Path]:
+    """Write several files all or none: every target is checked first (`check_output`), every
+    content goes to a temporary file beside its target, and only when all are written are they
+    renamed over the targets.  items: [(path, str | bytes), ...]."""
+    targets = [check_output(p, overwrite, flag) for p, _ in items]
+    if len({t.resolve() for t in targets}) != len(targets):
+        raise InputError("the same output file is given twice: " + ", ".join(map(str, targets)))
+    done = []
+    try:
+        for target, (_, data) in zip(targets, items):
+            done.append((_temp_copy(target, data), target))
+    except (OSError, MemoryError) as e:
+        for tmp, _ in done:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        bad = targets[len(done)]
+        why = getattr(e, "strerror", None) or e.__class__.__name__
+        raise InputError(f"{bad}: cannot write: {why}; nothing was written") from None
+    for tmp, target in done:
+        os.replace(tmp, target)
+    return targets
+
+
+def write_text(path, text, overwrite: bool = False, flag: str = "overwrite=True") -> Path:
+    """Write `text` (UTF-8; or bytes) to `path` atomically; refuses an existing file unless `overwrite`."""
+    return write_files([(path, text)], overwrite, flag)[0]

@@ -17,7 +17,7 @@ import pandas as pd
 from .. import columns as C
 from ..track import Track, TrackMeta
 from .location import fail as _loc_fail
-from .output import write_text
+from .output import check_output, write_files
 from .text import check_ascii, read_json, read_text
 
 TRACK_SCHEMA = "shipid.track/1"
@@ -153,18 +153,28 @@ def _ordered_columns(cols):
     return first + [c for c in cols if c not in first]
 
 
-def write_track(track: Track, path, overwrite: bool = False) -> Path:
+def write_track(track: Track, path, overwrite: bool = False, flag: str = "overwrite=True") -> Path:
     """Write ``track`` to ``path`` (CSV, unit-suffixed columns, angles in degrees) and its metadata
-    to ``<stem>.meta.json`` next to it.  Refuses to replace existing files unless ``overwrite``.
-    Returns the CSV path."""
+    to ``<stem>.meta.json`` next to it, both or neither (atomically).  Refuses to replace existing
+    files unless ``overwrite``; the parent folder is created.  Returns the CSV path."""
+    path = Path(path)
+    files = track_files(track, path)
+    if path.parent.is_dir():
+        for target, _ in reversed(files):          # the CSV is named first when both exist
+            check_output(target, overwrite, flag)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_files(files, overwrite, flag)
+    return path
+
+
+def track_files(track: Track, path) -> list[tuple[Path, str]]:
+    """[(sidecar path, JSON text), (CSV path, CSV text)] of a track written to ``path`` (the
+    contents `write_track` writes; the sidecar first, so that a CSV never exists without its
+    metadata -- the rudder sign convention lives there)."""
     path = Path(path)
     side = sidecar_path(path)
     if path.suffix.lower() != ".csv":
         _fail(path, "a track file name must end in .csv")
-    if not overwrite:
-        for p in (path, side):
-            if p.exists():
-                _fail(p, "file exists; refusing to overwrite it (pass overwrite=True to replace it)")
     meta = track.meta
     if meta.rudder_sign not in RUDDER_SIGNS:
         _fail(side, f"field 'rudder_sign' is {meta.rudder_sign!r}; must be 'starboard' or 'port'")
@@ -215,12 +225,7 @@ def write_track(track: Track, path, overwrite: bool = False) -> Path:
     cells = [[repr(v) for v in a.tolist()] for a in arrays]
     lines = [",".join(file_cols)]
     lines.extend(",".join(row) for row in zip(*cells))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # each file atomically; the sidecar first: a CSV never exists without its metadata (the rudder
-    # sign convention lives there)
-    write_text(side, meta_text, overwrite=overwrite)
-    write_text(path, "\n".join(lines) + "\n", overwrite=overwrite)
-    return path
+    return [(side, meta_text), (path, "\n".join(lines) + "\n")]
 
 
 # --- reading ----------------------------------------------------------------------------------
