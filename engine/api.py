@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .track import Track
 
 __all__ = ["load_ship", "read_track", "read_tracks", "write_track", "read_coefficients", "write_coefficients",
-           "simulate", "metrics", "fit", "predict", "replay", "sample_tracks_dir"]
+           "simulate", "metrics", "fit", "predict", "replay", "validate", "measured_condition", "sample_tracks_dir"]
 
 
 def load_ship(spec: "str | Path | Ship") -> "Ship":
@@ -279,6 +279,52 @@ def replay(coefficients: "FitResult | str | Path", track: "Track", *, ship: "str
 
     res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
     return _replay(res, track, _ship_of(res, ship, [track]), **kw)
+
+
+def measured_condition(track: "Track", ship: "str | Ship | None" = None):
+    """The condition a measured turning circle or zig-zag was run at: approach speed, rps, rudder rate,
+    how late each reversal came past the switching heading (docs/identification.md#measured-condition).
+
+    Examples
+    --------
+    >>> import shipid
+    >>> tr = shipid.read_track(shipid.sample_tracks_dir() / "zigzag_20_20_port.csv")
+    >>> c = shipid.measured_condition(tr)
+    >>> round(c.speed, 2), round(c.rps, 3), c.manoeuvre.first
+    (7.97, 1.75, 'port')
+    """
+    from .condition import measured_condition as _mc
+    from .ship import resolve_ship
+
+    return _mc(track, resolve_ship(ship, [track]))
+
+
+def validate(coefficients: "FitResult | str | Path", tracks, *, ship: "str | Ship | None" = None,
+             dt: float | None = None):
+    """Compare a coefficient set with measured tracks: for each, the prediction at its measured
+    condition and a replay of its rudder and rps, against the measurement.
+
+    Returns
+    -------
+    Validation
+        ``.table()`` (the text ``shipid validate`` prints), ``.to_dict()``, ``.exceeded({...})``,
+        ``.tracks[i].run("prediction").figures`` / ``.rms``.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> res = shipid.fit(shipid.read_tracks(shipid.sample_tracks_dir()), h=1.0)
+    >>> v = shipid.validate(res, shipid.read_tracks(shipid.sample_tracks_dir() / "zigzag_10_10_port.csv"))
+    >>> v.tracks[0].run("prediction").diverged
+    False
+    """
+    from .track import Track
+    from .validate import validate as _validate
+
+    res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
+    tracks = [tracks] if isinstance(tracks, Track) else list(tracks)
+    s = _ship_of(res, ship)
+    return _validate(res, tracks, s, dt=dt, name=getattr(res, "set_name", ""))
 
 
 def _ship_of(result, ship, tracks=()):

@@ -24,6 +24,7 @@ _EXPORTS = {
     "write_track": "shipid.engine.api", "read_coefficients": "shipid.engine.api",
     "write_coefficients": "shipid.engine.api", "simulate": "shipid.engine.api", "metrics": "shipid.engine.api",
     "fit": "shipid.engine.api", "predict": "shipid.engine.api", "replay": "shipid.engine.api",
+    "validate": "shipid.engine.api", "measured_condition": "shipid.engine.api",
     "sample_tracks_dir": "shipid.engine.api",
     # types
     "Ship": "shipid.engine.ship", "Track": "shipid.engine.track", "TrackMeta": "shipid.engine.track",
