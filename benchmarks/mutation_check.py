@@ -323,6 +323,21 @@ def _failing_tests(out: str) -> list[str]:
     return sorted(set(re.findall(r"^(?:FAILED|ERROR) (\S+?)(?: - |$)", out, re.M)))
 
 
+#: test files that are fast and probe the core modules directly: run first, so that with -x a
+#: mutant is usually killed within seconds instead of after the slow end-to-end files
+FAST_FIRST = ("test_standard_errors.py", "test_terms.py", "test_kinematics.py", "test_track.py",
+              "test_write_track_time.py", "test_metrics.py", "test_mmg.py", "test_ship.py", "test_priors.py",
+              "test_default_step.py", "test_options.py", "test_independent_mmg.py", "test_measured_defaults.py",
+              "test_identify.py", "test_verification_thesis.py", "test_simulate.py", "test_validate.py")
+
+
+def ordered_test_files() -> list[str]:
+    """Every test file, the fast core ones first (the order does not change what kills a mutant)."""
+    files = sorted(p.name for p in (ROOT / "tests").glob("test_*.py"))
+    first = [f for f in FAST_FIRST if f in files]
+    return [f"tests/{f}" for f in first + [f for f in files if f not in first]]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="mutants run in parallel")
@@ -331,7 +346,7 @@ def main(argv=None) -> int:
     ap.add_argument("--list", action="store_true", help="list the mutants and whether they apply, then exit")
     ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated baseline run")
     ap.add_argument("--workdir", default="", help="scratch directory (default: a new temporary one)")
-    ap.add_argument("pytest_args", nargs="*", help="extra pytest arguments (default: tests)")
+    ap.add_argument("pytest_args", nargs="*", help="pytest arguments (default: every test file, fast ones first)")
     args = ap.parse_args(argv)
 
     mutants = MUTANTS
@@ -350,7 +365,7 @@ def main(argv=None) -> int:
     slots = [work / f"slot{i}" for i in range(max(1, args.jobs))]
     for s in slots:
         s.mkdir(exist_ok=True)
-    targets = args.pytest_args or ["tests"]
+    targets = args.pytest_args or ordered_test_files()
     print(f"repository {ROOT}\nscratch    {work}\nmutants    {len(mutants)}, jobs {len(slots)}, "
           f"timeout {args.timeout:g} s, pytest -x -q -m 'not browser' {' '.join(targets)}\n")
 

@@ -59,7 +59,8 @@ class TrackValidation:
 
     def to_dict(self) -> dict:
         return {"track": self.track, "manoeuvre": self.kind, "condition": self.condition, "measured": self.measured,
-                **{r.label: {"figures": r.figures, "rms": r.rms, "diverged": r.diverged, "reason": r.reason}
+                **{r.label: {"figures": r.figures, "rms": r.rms, "diverged": r.diverged, "reason": r.reason,
+                             "envelope_exits": r.track.meta.get("envelope_exits", []) if r.track is not None else []}
                    for r in self.runs}, "notes": list(self.notes)}
 
 

@@ -107,3 +107,26 @@ def test_second_ship_by_path_through_simulate_fit_predict_validate(cli, tmp_path
     assert r.returncode == 1 and "tolerance exceeded" in r.stderr
     r = cli("validate", "c.json", "zz.csv", "--tolerance", "speed=1", cwd=tmp_path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_envelope_guard_reports_where_a_prediction_extrapolates(ship):
+    """A set fitted on 10/10 zig-zags knows drift angles below 8 deg (KVLCC2); a 35 deg turn reaches
+    19 deg in the ship file's own simulation: the prediction says where and by how much (warning
+    and track metadata); its own zig-zag stays inside (the 5 % margin covers re-simulation error)."""
+    import warnings
+
+    from shipid.engine.errors import ShipidWarning
+
+    train = [shipid.simulate(ship, m, dt=1.0).track for m in (shipid.ZigZag(10), shipid.ZigZag(10, first="port"))]
+    res = shipid.fit(train, ship, h=1.0)
+    env = dict(res.provenance)["envelope"]
+    assert env["drift_deg"][1] < 10 and env["rudder_deg"][1] == pytest.approx(10, abs=0.1)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        turn = shipid.predict(res, shipid.TurningCircle(35), duration=300.0)
+    msgs = [str(x.message) for x in w if issubclass(x.category, ShipidWarning) and "envelope" in str(x.message)]
+    assert msgs and "drift angle up to" in msgs[0] and "rudder angle up to 35" in msgs[0]
+    exits = turn.track.meta.get("envelope_exits")
+    assert exits and "drift_deg" in [q for e in exits for q in e["quantities"]]
+    zz = shipid.predict(res, shipid.ZigZag(10))
+    assert zz.track.meta.get("envelope_exits") == []  # checked and found inside, not absent

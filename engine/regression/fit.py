@@ -133,6 +133,12 @@ class FitResult:
         return f"<p>{self.__repr__()}</p>" + self.to_frame().to_html(float_format=lambda x: f"{x:.6g}")
 
 
+def _envelope(data, ship) -> dict:
+    from ..envelope import envelope
+
+    return envelope(data, ship)
+
+
 def _known_used(data) -> str:
     """'model: propeller and rudder models ...' (per track when the tracks differ)."""
     from .data import KNOWN_WORDS
@@ -306,7 +312,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
             ("added_mass_cv", am.scores),
             ("trim_edges", settings.trim_edges), ("ship", ship.name), ("ship_source", ship.source),
             ("ship_definition", ship_document(ship)),
-            ("rows", int(len(data))),
+            ("rows", int(len(data))), ("envelope", _envelope(data, ship)),
             ("weights", tuple(weights) if weights is not None else None),
             ("fixed", tuple(sorted((k, v) for k, v in fixed.items() if k not in am.fixed))))
     return FitResult(ship=ship.name, set_name=terms.name, names=names,

@@ -26,14 +26,31 @@ def _model_for(result, ship: Ship) -> FittedModel:
     return FittedModel.from_fit(result, ship)
 
 
+def _guarded(res: SimResult, result, ship: Ship) -> SimResult:
+    """The envelope guard (engine/envelope.py): where the prediction leaves the fitted data's state
+    envelope -- a warning, and the segments in the track's metadata ('envelope_exits')."""
+    env = dict(getattr(result, "provenance", ()) or ()).get("envelope")
+    if not env:
+        return res
+    from dataclasses import replace
+
+    from ..envelope import as_json, excursions, summary
+
+    exits = excursions(res.track, ship, {k: tuple(v) for k, v in env.items()})
+    if exits:
+        warn(summary(exits, res.track))
+    meta = replace(res.track.meta, extra=res.track.meta.extra + (("envelope_exits", as_json(exits)),))
+    return replace(res, track=Track(res.track.data, meta, res.track.path))
+
+
 def predict(result, ship: Ship, manoeuvre, **kw) -> SimResult:
     """Simulate `manoeuvre` with a fitted set (same controller and propeller/rudder as the reference).
 
     result: a FitResult (or a FittedModel); keyword arguments go to `simulate.simulate` (speed,
     rps, duration, dt, method, name); rps defaults to the reference trim so both runs use the same
-    controls.
+    controls.  A FitResult's envelope guard reports where the prediction extrapolates.
     """
-    return simulate(ship, manoeuvre, model=_model_for(result, ship), **kw)
+    return _guarded(simulate(ship, manoeuvre, model=_model_for(result, ship), **kw), result, ship)
 
 
 def replay(result, track: Track, ship: Ship, **kw) -> SimResult:
@@ -44,7 +61,7 @@ def replay(result, track: Track, ship: Ship, **kw) -> SimResult:
     d0 = track.data
     pose = (float(d0[C.X].iloc[0]), float(d0[C.Y].iloc[0]), float(d0[C.PSI].iloc[0]))
     kw.setdefault("name", f"{track.name}_replay")
-    return simulate(ship, sched, model=model, initial=pose + tuple(init), **kw)
+    return _guarded(simulate(ship, sched, model=model, initial=pose + tuple(init), **kw), result, ship)
 
 
 def replay_schedule(track: Track) -> tuple[Schedule, tuple]:
