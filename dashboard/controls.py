@@ -1,14 +1,16 @@
 """The control panel of one session (left dock): data, model, numerics, plan view, export.
 
 Every callback only changes the session's settings (``session.set``), which schedules a debounced
-recompute; callbacks never compute themselves and never let an exception escape (``_safe``).
+recompute; callbacks never compute themselves and never let an exception escape, and every value
+is checked against its widget's type and bounds first (``_bind`` -> `guard.bind`).
 """
 from __future__ import annotations
 
 import functools
 import math
 import threading
-import traceback
+
+from viser._gui_handles import UploadedFile
 
 from shipid.engine.errors import InputError
 from shipid.engine.options import option_of
@@ -16,6 +18,7 @@ from shipid.engine.regression import FitSettings, reference_primed
 from shipid.engine.regression.terms import display_name, parse_term, preset, preset_names, si_unit
 
 from .figures import pretty_unit
+from .guard import bind
 from .pipeline import EQS
 
 # the fit options' choices, labels and help come from their one definition (FitSettings)
@@ -23,6 +26,7 @@ OPT = {name: option_of(FitSettings, name) for name in ("h", "filter", "known", "
 ADDED_MASS = tuple(c for c in OPT["added_mass"].choices if c != "file")   # 'file' needs a path: CLI/Python
 FILTERS = OPT["filter"].examples
 TRUNCATIONS = {"relative threshold": "threshold", "rank": "rank"}
+TIME_MAX = 10_000_000      # s: the longest time axis the plan-view slider offers (~116 days)
 EQ_NAMES = {"X": "X — surge force", "Y": "Y — sway force", "N": "N — yaw moment"}
 
 
@@ -73,9 +77,9 @@ class Controls:
                                            initial_value=float(session.view["interval"]),
                                            hint="a ship contour every N seconds along both tracks")
             self.fit_view = gui.add_button("Fit view to tracks")
-        self.time.on_update(self._safe(lambda e: self.s.set_time(float(self.time.value))))
-        self.interval.on_update(self._safe(lambda e: self.s.set_interval(float(self.interval.value))))
-        self.fit_view.on_click(self._safe(lambda e: self.s.fit_camera()))
+        self._bind(self.time, lambda e: self.s.set_time(float(self.time.value)))
+        self._bind(self.interval, lambda e: self.s.set_interval(float(self.interval.value)))
+        self._bind(self.fit_view, lambda e: self.s.fit_camera(), click=True)
 
         tabs = gui.add_tab_group()
         self.tab_data = tabs.add_tab("Data")
@@ -97,7 +101,7 @@ class Controls:
             self.upload = gui.add_upload_button("Upload track (CSV or SIMMAN .dat)", mime_type=".csv,.dat,text/csv",
                                                 hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (docs/conventions.md); "  # noqa: E501
                                                      "or an HSVA / MARIN SIMMAN 2008 file")
-            self.upload.on_upload(self._safe(self._on_upload))
+            self._bind(self.upload, self._on_upload)
             gui.add_markdown("**Manoeuvre to predict**")
             self.man_options = session.manoeuvre_options()
             inv = {v: k for k, v in self.man_options.items()}
@@ -105,59 +109,59 @@ class Controls:
                                               initial_value=inv.get(st.manoeuvre, next(iter(self.man_options))),
                                               hint="standard manoeuvres: reference = MMG model of the ship file; "
                                                    "tracks: reference = the track, prediction replays its rudder/rps")
-            self.manoeuvre.on_update(self._safe(
-                lambda e: self.s.set(manoeuvre=self.man_options[self.manoeuvre.value], refit_camera=True)))
+            self._bind(self.manoeuvre,
+                       lambda e: self.s.set(manoeuvre=self.man_options[self.manoeuvre.value], refit_camera=True))
 
         # ---- model
         with self.tab_model:
             self.preset = gui.add_dropdown("Preset", preset_names(), initial_value=st.preset,
                                            hint="lar35: thesis low-aspect-ratio set (35); taylor3: 3rd-order Taylor; linear")
-            self.preset.on_update(self._safe(self._on_preset))
+            self._bind(self.preset, self._on_preset)
             self.xg = gui.add_checkbox("x_G terms", st.xg, hint=OPT["xg"].help)
-            self.xg.on_update(self._safe(lambda e: self.s.set(xg=bool(self.xg.value))))
+            self._bind(self.xg, lambda e: self.s.set(xg=bool(self.xg.value)))
         self._build_coefficients(st.preset, st.terms)
 
         # ---- numerics
         with self.tab_num:
             self.h = gui.add_number("h (s)", float(st.h), min=0.01, max=60.0, step=0.01, hint=OPT["h"].help)
-            self.h.on_update(self._safe(self._on_h))
+            self._bind(self.h, self._on_h)
             self.filter = gui.add_dropdown("Filter", FILTERS, initial_value=st.filter if st.filter in FILTERS else "none",
                                            hint=OPT["filter"].help)
-            self.filter.on_update(self._safe(lambda e: self.s.set(filter=self.filter.value)))
+            self._bind(self.filter, lambda e: self.s.set(filter=self.filter.value))
             self.known = gui.add_dropdown("Known forces", OPT["known"].choices, initial_value=st.known,
                                           hint=OPT["known"].help)
-            self.known.on_update(self._safe(lambda e: self.s.set(known=self.known.value)))
+            self._bind(self.known, lambda e: self.s.set(known=self.known.value))
             self.added_mass = gui.add_dropdown("Added masses", ADDED_MASS, initial_value=st.added_mass,
                                                hint=OPT["added_mass"].help)
-            self.added_mass.on_update(self._safe(lambda e: self.s.set(added_mass=self.added_mass.value)))
+            self._bind(self.added_mass, lambda e: self.s.set(added_mass=self.added_mass.value))
             self.solver = gui.add_dropdown("Solver", OPT["solver"].labels, initial_value=OPT["solver"].label(st.solver),
                                            hint=OPT["solver"].help)
-            self.solver.on_update(self._safe(lambda e: self._on_solver()))
+            self._bind(self.solver, lambda e: self._on_solver())
             inv_t = {v: k for k, v in TRUNCATIONS.items()}
             self.truncation = gui.add_dropdown("Truncation", tuple(TRUNCATIONS), initial_value=inv_t[st.truncation],
                                                hint="discard singular values below a relative threshold, or keep a "
                                                     "chosen number (rank) per equation")
-            self.truncation.on_update(self._safe(lambda e: self._on_solver()))
+            self._bind(self.truncation, lambda e: self._on_solver())
             self.thr, self.rank = {}, {}
             lr = dict(st.log_rcond)
             for eq in EQS:
                 self.thr[eq] = gui.add_slider(f"log₁₀ thr. {eq}", min=-16.0, max=-0.5, step=0.5,
                                               initial_value=float(lr.get(eq, -9.0)),
                                               hint=f"equation {eq}: discard σ_i < 10^value · σ_max (column-scaled)")
-                self.thr[eq].on_update(self._safe(functools.partial(self._on_thr, eq)))
+                self._bind(self.thr[eq], functools.partial(self._on_thr, eq))
             n = self._n_terms(st.terms)
             rk = dict(st.rank)
             for eq in EQS:
                 self.rank[eq] = gui.add_slider(f"rank {eq}", min=0, max=max(n[eq], 1), step=1,
                                                initial_value=int(min(rk.get(eq, n[eq]), n[eq])),
                                                hint=f"equation {eq}: number of singular values kept")
-                self.rank[eq].on_update(self._safe(functools.partial(self._on_rank, eq)))
+                self._bind(self.rank[eq], functools.partial(self._on_rank, eq))
             self.ridge_auto = gui.add_checkbox("Ridge auto", st.ridge is None,
                                                hint="ridge chosen by cross-validation for measured tracks, 0 for clean ones")
             self.ridge = gui.add_number("Ridge k", float(st.ridge or 0.0), min=0.0, max=1.0, step=1e-6,
                                         hint=OPT["ridge"].help, disabled=st.ridge is None)
-            self.ridge_auto.on_update(self._safe(lambda e: self._on_ridge()))
-            self.ridge.on_update(self._safe(lambda e: self._on_ridge()))
+            self._bind(self.ridge_auto, lambda e: self._on_ridge())
+            self._bind(self.ridge, lambda e: self._on_ridge())
             self._show_solver_rows()
 
         # ---- export
@@ -167,23 +171,20 @@ class Controls:
             self.b_csv = gui.add_button("Coefficients (CSV)")
             self.b_html = gui.add_button("HTML report", hint="self-contained: figures, tables, settings; opens offline")
             self.b_png = gui.add_button("Plan view (PNG)", hint="screenshot of the 3-D plan view")
-        self.b_json.on_click(self._safe(lambda e: self.s.export("json")))
-        self.b_csv.on_click(self._safe(lambda e: self.s.export("csv")))
-        self.b_html.on_click(self._safe(lambda e: self.s.export("html")))
-        self.b_png.on_click(self._safe(lambda e: self.s.export("png")))
+        for kind, button in (("json", self.b_json), ("csv", self.b_csv), ("html", self.b_html), ("png", self.b_png)):
+            self._bind(button, functools.partial(self._on_export, kind), click=True)
 
     # ---------------------------------------------------------------- helpers
-    def _safe(self, fn):
-        """Wrap a callback: ignore programmatic updates, turn every exception into a notification."""
-        @functools.wraps(fn)
-        def wrapped(event=None):
-            if self.quiet.on:
-                return
-            try:
-                fn(event)
-            except Exception as exc:   # noqa: BLE001 - a callback must never raise into viser
-                self.s.report_error(exc, traceback.format_exc())
-        return wrapped
+    def _bind(self, handle, fn, click: bool = False):
+        """Register a callback behind the server-side checks (`guard.bind`): programmatic updates
+        are ignored, a value outside the widget's type/bounds/options is replaced by the last good
+        one with a notification, every exception becomes a notification."""
+        return bind(handle, fn, self.s, self.quiet, click=click)
+
+    def _on_export(self, kind: str, event=None):
+        label = {"json": "the coefficient JSON", "csv": "the coefficient CSV", "html": "the HTML report",
+                 "png": "the plan-view PNG"}[kind]
+        self.s.submit(f"export:{kind}", lambda: self.s.export(kind), what=label)
 
     @staticmethod
     def _status_html(text: str, color: str) -> str:
@@ -206,7 +207,7 @@ class Controls:
         dur = float(d["t_s"].iloc[-1] - d["t_s"].iloc[0])
         hint = f"{tr.meta.manoeuvre or 'track'} · {len(d)} rows · {dur:.0f} s · {tr.meta.source[:80]}"
         box = self.gui.add_checkbox(name, name in self.s.settings.tracks, hint=hint)
-        box.on_update(self._safe(lambda e: self._on_tracks()))
+        self._bind(box, lambda e: self._on_tracks())
         self.track_boxes[name] = box
 
     def _on_tracks(self):
@@ -215,8 +216,17 @@ class Controls:
 
     def _on_upload(self, event):
         f = self.upload.value
-        name = self.s.add_upload(f.name, f.content, rudder_sign=self.upload_sign.value)
-        if name is not None:
+        sign = self.upload_sign.value
+        try:                     # the handle would keep the file's bytes for the whole session
+            self.upload._impl.value = UploadedFile("", b"")
+        except Exception:                                          # noqa: BLE001 - best effort
+            pass
+        self.s.submit(f"upload:{id(f)}", lambda: self._read_upload(f, sign), dedupe=False,
+                      what=f"the upload of {f.name}")
+
+    def _read_upload(self, f, sign: str):
+        name = self.s.add_upload(f.name, f.content, rudder_sign=sign)
+        if name is not None and not self.s.closed:
             with self.tracks_folder:
                 self._add_track_box(name)
             self._on_tracks()
@@ -240,13 +250,13 @@ class Controls:
                 self.eq_folders[eq] = folder
                 with folder:
                     grp = self.gui.add_button_group(f"{eq} terms", ("all", "none"))
-                    grp.on_click(self._safe(functools.partial(self._on_all_none, eq)))
+                    self._bind(grp, functools.partial(self._on_all_none, eq), click=True)
                     for t in terms:
                         r = ref.get(t.name)
                         extra = f" · MMG reference {r:+.4g} (primed)" if r is not None else ""
                         box = self.gui.add_checkbox(t.name, t.name in enabled,
                                                     hint=f"{display_name(t.name, 'unicode')} [{pretty_unit(si_unit(t.name))}]{extra}")  # noqa: E501
-                        box.on_update(self._safe(lambda e: self._on_terms()))
+                        self._bind(box, lambda e: self._on_terms())
                         self.coef_boxes[t.name] = box
 
     def _on_terms(self):
@@ -327,8 +337,10 @@ class Controls:
         return tuple(out)
 
     def set_time_range(self, t_max: float):
+        """The time slider spans 0 .. t_max (s, whole seconds; capped at `TIME_MAX`)."""
         with self.quiet:
-            t_max = max(1.0, math.ceil(t_max))
+            t_max = float(t_max) if math.isfinite(t_max) else 1.0
+            t_max = min(max(1.0, math.ceil(t_max)), TIME_MAX)
             if float(self.time.max) != t_max:
                 self.time.max = t_max
             if self.time.value > t_max:

@@ -128,6 +128,10 @@ class _LRU:
                 self.d.popitem(last=False)
         return val
 
+    def clear(self) -> None:
+        with self.lock:
+            self.d.clear()
+
 
 class ReferenceCache:
     """MMG reference runs of the standard manoeuvres, shared by every session (ship-only input)."""
@@ -161,6 +165,11 @@ class Pipeline:
         self._kin = _LRU(16)
         self._metrics = _LRU(16)
         self._forces = _LRU(8)
+
+    def clear(self) -> None:
+        """Drop every memoised result of this session (the shared reference runs stay)."""
+        for c in (self._data, self._fits, self._pred, self._kin, self._metrics, self._forces):
+            c.clear()
 
     # -- stages ------------------------------------------------------------------------------
     def regression(self, sel: list[Track], s: Settings) -> tuple[tuple, pd.DataFrame]:

@@ -7,6 +7,7 @@ can read exactly what was sent to the browser.
 from __future__ import annotations
 
 from . import figures as F
+from .guard import bind
 from .pipeline import EQS, PREDICTION
 
 
@@ -32,12 +33,16 @@ class ResultsPanel:
             self.top = gui.add_checkbox("8 largest only", False, hint="show only the 8 largest contributions (RMS)")
             self.forces_md = gui.add_markdown("")
             self.f_plot = {eq: gui.add_plotly(F.forces_figure(None, eq), aspect=0.62) for eq in EQS}
-        self.forces_on.on_update(lambda e: self._on_forces_on())
-        self.top.on_update(lambda e: self.s.request())
+        quiet = session.controls.quiet
+        bind(self.forces_on, lambda e: self._on_forces_on(), session, quiet)
+        bind(self.top, lambda e: self.s.request(), session, quiet)
+
+    def release(self) -> None:
+        """Forget the content sent (the session ended)."""
+        self.content.clear()
+        self._keys.clear()
 
     def _on_forces_on(self):
-        if getattr(self.s.controls.quiet, "on", False):
-            return
         v = self.forces_on.value
         self.s.set(forces_on="" if v == "(automatic)" else PREDICTION if v.startswith("predicted") else v)
 

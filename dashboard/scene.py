@@ -18,6 +18,8 @@ REF_FILL = (120, 160, 210)
 PRED_FILL = (250, 170, 120)
 FOV = math.radians(22.0)
 Z_GRID, Z_CONTOUR, Z_TRACK, Z_MARKER = 0.0, 1.0, 2.0, 3.0
+MAX_CONTOURS = 400      # ship contours drawn per track (the first ones, from the track's start)
+MAX_LABELS = 200        # coordinate labels per axis of the grid
 
 
 # ---------------------------------------------------------------------------------- geometry
@@ -58,13 +60,23 @@ def sample_state(df, t: float) -> tuple[float, float, float] | None:
             float(np.interp(t, tt, psi)))
 
 
-def contour_polygons(df, L: float, B: float, interval: float) -> list[np.ndarray]:
-    """Ship outlines (scene east/north) every `interval` seconds along a track, from its start."""
-    if df is None or len(df) < 2 or not interval or interval <= 0:
+def contour_polygons(df, L: float, B: float, interval: float, max_count: int = MAX_CONTOURS) -> list[np.ndarray]:
+    """Ship outlines (scene east/north) every `interval` seconds along a track, from its start
+    (at most `max_count`, counted before anything is allocated)."""
+    try:
+        interval = float(interval)
+    except (TypeError, ValueError):
+        return []
+    if df is None or len(df) < 2 or not math.isfinite(interval) or interval <= 0:
         return []
     outline = hull_outline(L, B)
     t = df[C.T].to_numpy()
-    tq = np.arange(t[0], t[-1] + 1e-9, float(interval))[:400]
+    span = float(t[-1] - t[0])
+    if not math.isfinite(span) or span < 0:
+        return []
+    count = span / interval                           # inf for a denormal interval
+    n = int(count + 1e-9) + 1 if count < max_count else int(max_count)
+    tq = t[0] + interval * np.arange(n)
     x = np.interp(tq, t, df[C.X].to_numpy())
     y = np.interp(tq, t, df[C.Y].to_numpy())
     psi = np.interp(tq, t, np.unwrap(df[C.PSI].to_numpy()))
@@ -121,18 +133,26 @@ def bounds(dfs, cap_df=None) -> tuple[float, float, float, float]:
     es, ns = [], []
     for df in dfs:
         if df is not None and len(df):
-            es += [df[C.Y].min(), df[C.Y].max()]
-            ns += [df[C.X].min(), df[C.X].max()]
+            e, n = _finite(df[C.Y]), _finite(df[C.X])
+            if len(e) and len(n):
+                es += [e.min(), e.max()]
+                ns += [n.min(), n.max()]
     if not es:
         return (-500.0, 500.0, -500.0, 500.0)
     b = [min(es), max(es), min(ns), max(ns)]
     if cap_df is not None and len(cap_df):
         span = max(b[1] - b[0], b[3] - b[2], 100.0)
         ce, cn = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
-        e = np.clip(cap_df[C.Y].to_numpy(), ce - 1.5 * span, ce + 1.5 * span)
-        n = np.clip(cap_df[C.X].to_numpy(), cn - 1.5 * span, cn + 1.5 * span)
-        b = [min(b[0], e.min()), max(b[1], e.max()), min(b[2], n.min()), max(b[3], n.max())]
+        e = np.clip(_finite(cap_df[C.Y]), ce - 1.5 * span, ce + 1.5 * span)
+        n = np.clip(_finite(cap_df[C.X]), cn - 1.5 * span, cn + 1.5 * span)
+        if len(e) and len(n):
+            b = [min(b[0], e.min()), max(b[1], e.max()), min(b[2], n.min()), max(b[3], n.max())]
     return tuple(float(v) for v in b)
+
+
+def _finite(col) -> np.ndarray:
+    a = np.asarray(col, float)
+    return a[np.isfinite(a)]
 
 
 # ---------------------------------------------------------------------------------- the view
@@ -164,6 +184,13 @@ class PlanView:
             scene.set_up_direction("+z")
         except Exception:                                    # pragma: no cover - older viser
             pass
+
+    def release(self) -> None:
+        """Drop the tracks and geometry held for redrawing (the session ended)."""
+        self.ref_df = self.pred_df = None
+        self.contours = ([], [])
+        self._contours.clear()
+        self._drawn.clear()
 
     # -- drawing -------------------------------------------------------------------------
     def update(self, ref_df, pred_df, interval: float, ref_name: str, pred_name: str, stop_note: str = ""):
@@ -249,7 +276,7 @@ class PlanView:
     def _draw_grid(self):
         e0, e1, n0, n1 = self.box
         span = max(e1 - e0, n1 - n0, 200.0)
-        step = nice_step(span, 8)
+        step = nice_step(span, 8)            # ~8 sections per span: the label loops below are short
         pad = 1.5 * span
         ge0, ge1 = math.floor((e0 - pad) / step) * step, math.ceil((e1 + pad) / step) * step
         gn0, gn1 = math.floor((n0 - pad) / step) * step, math.ceil((n1 + pad) / step) * step
@@ -277,12 +304,12 @@ class PlanView:
         self._axes = sc.add_frame(f"{p}/axes", show_axes=False)
         le, ln = e0 - 0.06 * span, n0 - 0.06 * span
         i = 0
-        for e in np.arange(math.ceil(le / step) * step, e1 + 0.1 * span, step):
+        for e in np.arange(math.ceil(le / step) * step, e1 + 0.1 * span, step)[:MAX_LABELS]:
             self._label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, ln, 0.5), anchor="top-center",
                          font_screen_scale=0.8)
             i += 1
         j = 0
-        for n in np.arange(math.ceil(ln / step) * step, n1 + 0.1 * span, step):
+        for n in np.arange(math.ceil(ln / step) * step, n1 + 0.1 * span, step)[:MAX_LABELS]:
             self._label(f"{p}/axes/n{j}", f"{n:.0f}", position=(le, n, 0.5), anchor="center-right",
                          font_screen_scale=0.8)
             j += 1
@@ -341,9 +368,10 @@ class PlanView:
 
     def fit_camera(self, camera) -> None:
         try:
-            aspect = float(camera.aspect)
+            aspect = float(camera.aspect)          # as the browser reports it
         except Exception:
             aspect = 1.6
+        aspect = min(max(aspect, 0.2), 10.0) if math.isfinite(aspect) else 1.6
         pose = self.camera_pose(aspect)
         if float(camera.max_orbit_distance) < 20 * pose["position"][2]:
             camera.max_orbit_distance = 20 * pose["position"][2]

@@ -7,6 +7,11 @@ recompute.  A per-session worker thread waits until no request came for ``deboun
 most ``max_delay`` after the first one, so a dragged slider still updates), snapshots the
 settings, runs the pipeline and pushes what changed.  Work slower than ``busy_after`` shows a busy
 bar; every error becomes a notification and the worker carries on.
+
+Slow one-off work (exports, reading an upload) runs through `submit` on an executor shared by
+the sessions, one task at a time per session, so it never occupies viser's callback threads nor
+delays another user's GUI changes; uploads are parsed in a child process (`uploads`).  `close()`
+(on disconnect) stops the worker and drops the caches, results and temporary files.
 """
 from __future__ import annotations
 
@@ -18,40 +23,54 @@ import tempfile
 import threading
 import time
 import traceback
-from collections import OrderedDict
+from collections import OrderedDict, deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 from shipid.engine.errors import InputError
-from shipid.engine.io import load_track
 from shipid.engine.io.coeffile import to_csv, to_json
-from shipid.engine.kinematics import track_kinematics
 from shipid.engine.track import Track
 
+from . import uploads
 from .controls import Controls
+from .guard import Budget, ClientGuard, Limits, Notifier
 from .pipeline import Pipeline, Results, default_settings, manoeuvre_options
 from .results import ResultsPanel
 from .scene import PlanView
 
 _ids = itertools.count(1)
+LOG_LEN = 10_000            # entries kept in each per-session log (latencies, stage log, notifications)
+
+
+class _Log(list):
+    """A list that keeps its last `LOG_LEN` // 2 entries once it reaches `LOG_LEN`."""
+
+    def append(self, item) -> None:
+        super().append(item)
+        if len(self) >= LOG_LEN:
+            del self[: LOG_LEN // 2]
 
 
 class Session:
     def __init__(self, gui, scene, ship, tracks, *, client=None, references=None, debounce: float = 0.05,
-                 max_delay: float = 0.25, busy_after: float = 0.3):
+                 max_delay: float = 0.25, busy_after: float = 0.3, limits: Limits | None = None,
+                 executor: ThreadPoolExecutor | None = None, upload_slots: threading.Semaphore | None = None,
+                 upload_budget: Budget | None = None, tmp_root: Path | None = None):
         self.id = next(_ids)
         self.gui, self.scene, self.client, self.ship = gui, scene, client, ship
+        self.limits = limits or Limits()
         self.tracks: "OrderedDict[str, Track]" = OrderedDict((t.name, t) for t in tracks)
         self.settings = default_settings(list(self.tracks.values()), ship)
         self.view = {"interval": 90.0, "time": 0.0}
         self.pipeline = Pipeline(ship, references)
         self.result: Results | None = None
-        self.notifications: list = []     # (title, body) in order
-        self.downloads: list = []         # (file name, bytes)
-        self.latencies: list = []         # s, first request of a batch -> all its outputs sent
-        self.latencies_fit: list = []     # s, first request of a batch -> coefficients + SVD sent
+        self.notifications: list = _Log()   # (title, body) in order
+        self.downloads: list = _Log()       # (file name, bytes); only the name and size with a browser
+        self.latencies: list = _Log()       # s, first request of a batch -> all its outputs sent
+        self.latencies_fit: list = _Log()   # s, first request of a batch -> coefficients + SVD sent
         self.last_sent: list = []
-        self.stage_log: list = []         # per recompute: ((stage, seconds), ...)
+        self.stage_log: list = _Log()       # per recompute: ((stage, seconds), ...)
         self.busy_count = self.compute_count = 0
         self.debounce, self.max_delay, self.busy_after = debounce, max_delay, busy_after
         self._lock = threading.RLock()
@@ -63,7 +82,19 @@ class Session:
         self._refit_camera = True
         self._last_errors: tuple = ()
         self._last_pred = None
-        self._tmp = Path(tempfile.mkdtemp(prefix="shipid-upload-"))
+        self._own_executor = executor is None
+        self._executor = executor or ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"shipid-tasks-{self.id}")
+        self._upload_slots = upload_slots or threading.Semaphore(1)
+        self._tasks: deque = deque()      # (kind, fn) queued or running, run one at a time
+        self._task_running = False
+        self._busy_told: dict = {}        # task kind -> when a 'Busy' notice was last shown
+        self._tmp_root = Path(tmp_root) if tmp_root is not None else None
+        self._tmp: Path | None = None     # this session's upload folder, made on the first upload
+        self.rejections = Notifier(self, self.limits)
+        self.guard = None
+        if client is not None:            # check what the browser sends before any control exists
+            self.guard = ClientGuard(self, client, self.limits, upload_budget)
+            self.guard.install()
 
         try:
             gui.configure_theme(show_share_button=False, brand_color=(29, 53, 87), control_width="large")
@@ -145,10 +176,102 @@ class Session:
                 self.plan.fit_camera(self.client.camera)
 
     def close(self) -> None:
+        """Stop the worker and the queued tasks, drop the caches, results and upload folder."""
         with self._cond:
+            if self._closed:
+                return
             self._closed = True
+            self._tasks.clear()
             self._cond.notify_all()
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        if threading.current_thread() is not self._worker:
+            self._worker.join(5.0)
+        if self.guard is not None:
+            self.guard.uninstall()
+        if self._own_executor:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+        with self._lock:
+            self.pipeline.clear()
+            self.result = self._last_pred = None
+            self.downloads.clear()
+        self.panel.release()
+        with self._scene_lock:
+            self.plan.release()
+        try:
+            from viser._gui_handles import UploadedFile
+            self.controls.upload._impl.value = UploadedFile("", b"")      # the last file's bytes
+        except Exception:                                          # noqa: BLE001 - best effort
+            pass
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    # ---------------------------------------------------------------- slow one-off tasks
+    def submit(self, kind: str, fn, *, dedupe: bool = True, what: str = "") -> bool:
+        """Run `fn()` on the task executor after this session's earlier tasks (exports, uploads);
+        a task of the same `kind` already queued (``dedupe``) or a full queue refuses it with a
+        notification.  Errors become notifications.  Returns whether it was queued."""
+        with self._cond:
+            if self._closed:
+                return False
+            busy = (dedupe and any(k == kind for k, _ in self._tasks)) or len(self._tasks) >= 4
+            if not busy:
+                self._tasks.append((kind, fn))
+                start, self._task_running = not self._task_running, True
+        if busy:
+            now = time.monotonic()
+            if now - self._busy_told.get(kind, -1e9) > 2.0:          # a click flood: one notice
+                self._busy_told[kind] = now
+                self.notify("Busy", f"{what or kind} is still being prepared; try again when it is done.",
+                            color="orange", seconds=5.0)
+            return False
+        if start:
+            try:
+                self._executor.submit(self._drain_tasks)
+            except RuntimeError:                                   # executor shut down: server stopping
+                with self._cond:
+                    self._tasks.clear()
+                    self._task_running = False
+                    self._cond.notify_all()
+                return False
+        return True
+
+    def _drain_tasks(self) -> None:
+        while True:
+            with self._cond:
+                if not self._tasks or self._closed:
+                    self._tasks.clear()
+                    self._task_running = False
+                    self._cond.notify_all()
+                    return
+                kind, fn = self._tasks[0]
+            try:
+                fn()
+            except Exception as exc:                               # noqa: BLE001 - tasks must not escape
+                self.report_error(exc, traceback.format_exc())
+            finally:
+                with self._cond:
+                    if self._tasks and self._tasks[0][1] is fn:
+                        self._tasks.popleft()
+
+    @property
+    def upload_busy(self) -> bool:
+        """An upload is queued or being read (the guard refuses another transfer meanwhile)."""
+        with self._lock:
+            return any(k.startswith("upload") for k, _ in self._tasks)
+
+    def wait_tasks(self, timeout: float = 30.0) -> bool:
+        """Block until the queued tasks are done (tests, benchmarks)."""
+        end = time.monotonic() + timeout
+        with self._cond:
+            while self._task_running:
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+        return True
 
     # ---------------------------------------------------------------- notifications, downloads
     def notify(self, title: str, body: str, color: str | None = None, seconds: float | None = 6.0) -> None:
@@ -168,9 +291,11 @@ class Session:
                         seconds=None)
 
     def download(self, name: str, data: bytes) -> None:
-        self.downloads.append((name, data))
         if self.client is not None:
+            self.downloads.append((name, len(data)))
             self.client.send_file_download(name, data, save_immediately=True)
+        else:
+            self.downloads.append((name, data))
 
     def export(self, kind: str) -> None:
         from . import report, snapshot
@@ -194,37 +319,50 @@ class Session:
         """Validate an uploaded track (shipid CSV, or a SIMMAN 2008 HSVA/MARIN .dat file detected by
         engine.loaders); add it to this session only. Returns its name or None.
 
-        rudder_sign: convention of a shipid CSV uploaded without its sidecar ('port' negates delta,
-        like a sidecar saying so would)."""
-        base = Path(filename or "upload.csv").name
+        The file is read in a child process (`uploads.read_upload`: memory cap, timeout, one
+        upload at a time for the whole server); files over ``limits.max_upload_bytes`` are refused
+        unread.  rudder_sign: convention of a shipid CSV uploaded without its sidecar ('port'
+        negates delta, like a sidecar saying so would)."""
+        base = Path(filename or "upload.csv").name[:200]
         safe = re.sub(r"[^A-Za-z0-9_.-]", "_", base) or "upload.csv"
         if not safe.lower().endswith((".csv", ".dat")):
             self.notify("Upload rejected", f"{base}: expected a .csv track or a SIMMAN .dat file", color="red",
                         seconds=12.0)
             return None
-        path = self._tmp / safe
+        cap = self.limits.max_upload_bytes
+        if len(content) > cap:
+            self.notify("Upload rejected", f"{base}: {len(content) / 2 ** 20:.1f} MB is over the "
+                        f"{cap / 2 ** 20:g} MB limit", color="red", seconds=15.0)
+            return None
+        if rudder_sign not in ("starboard", "port"):
+            raise InputError(f"rudder sign must be 'starboard' or 'port', got {rudder_sign!r}")
+        with self._lock:
+            if self._closed:
+                return None
+            if self._tmp is None:
+                self._tmp = Path(tempfile.mkdtemp(prefix=f"session{self.id}-", dir=self._tmp_root))
+            path = self._tmp / safe
         path.write_bytes(content)
         try:
-            tr = load_track(path)
-            if rudder_sign == "port" and tr.meta.rudder_sign == "starboard" and safe.lower().endswith(".csv"):
-                df = tr.data.copy()
-                df["delta_rad"] = -df["delta_rad"]
-                tr = Track(df, replace(tr.meta, rudder_sign="port"))
-            track_kinematics(tr, self.settings.h)          # enough samples to differentiate?
+            with self._upload_slots:
+                if self._closed:
+                    return None
+                tr = uploads.read_upload(path, self.settings.h, rudder_sign, timeout=self.limits.upload_timeout,
+                                         memory=self.limits.upload_memory, max_rows=self.limits.upload_rows)
         except InputError as e:
-            self.notify("Upload rejected", str(e).replace(str(path), base), color="red", seconds=15.0)
+            self.notify("Upload rejected", f"{base}: " + str(e).replace(str(path), base), color="red", seconds=15.0)
             return None
         finally:
             path.unlink(missing_ok=True)
-        name = tr.name
-        for k in itertools.count(2):
-            if name not in self.tracks:
-                break
-            name = f"{tr.name}_{k}"
-        if name != tr.name:
-            tr = Track(tr.data, replace(tr.meta, name=name))
-        tr = Track(tr.data, replace(tr.meta, source=f"upload {base}"))
+        if self._closed:
+            return None
         with self._lock:
+            name = tr.name
+            for k in itertools.count(2):
+                if name not in self.tracks:
+                    break
+                name = f"{tr.name}_{k}"
+            tr = Track(tr.data, replace(tr.meta, name=name, source=f"upload {base}"))
             self.tracks[name] = tr
         self.controls.add_manoeuvre_option(f"Track: {name}", f"track:{name}")
         dur = float(tr.data["t_s"].iloc[-1] - tr.data["t_s"].iloc[0])
@@ -292,6 +430,8 @@ class Session:
         t0 = time.perf_counter()
         r = self.pipeline.run(settings, dict(self.tracks), on_fit=self._push_fit)
         self.compute_count += 1
+        if self._closed:                                 # the browser left meanwhile
+            return
         t1 = time.perf_counter()
         self.last_sent = self.last_sent + self.panel.show(r)
         t2 = time.perf_counter()

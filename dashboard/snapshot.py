@@ -114,6 +114,9 @@ def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 
     return img, mpp, (ce, cn)
 
 
+MAX_RENDER = 4096      # px: the largest side of a render asked from (and accepted back from) a browser
+# a browser's answer is decoded by PIL (imageio): refuse decompression bombs well below PIL's default
+Image.MAX_IMAGE_PIXELS = min(Image.MAX_IMAGE_PIXELS or MAX_RENDER ** 2, MAX_RENDER ** 2)
 RENDER_FAR = 1000.0   # viser 1.1's get_render camera has hard-wired near = 0.01, far = 1000 (scene units)
 
 
@@ -141,17 +144,24 @@ def plan_png(session) -> bytes:
     client = session.client
     if client is not None:
         try:
-            cam = client.camera
-            w, h = int(cam.image_width), int(cam.image_height)
+            cam = client.camera                    # (its size is what the browser reports)
+            w, h = (min(max(int(v), 64), MAX_RENDER) for v in (cam.image_width, cam.image_height))
             height = float(cam.position[2] - cam.look_at[2])
-            pose = render_pose(cam.look_at, height, float(cam.fov))
+            fov = float(cam.fov)
+            if not (math.isfinite(height) and 1e-3 < height < 1e9 and 1e-4 < fov < math.pi
+                    and all(math.isfinite(float(v)) and abs(float(v)) < 1e9 for v in cam.look_at)):
+                raise ValueError("camera pose out of range")
+            pose = render_pose(cam.look_at, height, fov)
             with session._scene_lock:
                 session.plan.set_labels_visible(False)
                 try:
                     arr = client.get_render(height=h, width=w, transport_format="jpeg", timeout=15.0, **pose)
                 finally:
                     session.plan.set_labels_visible(True)
-            img = Image.fromarray(np.asarray(arr, np.uint8)).convert("RGB")
+            arr = np.asarray(arr)
+            if arr.ndim != 3 or arr.shape[0] > MAX_RENDER or arr.shape[1] > MAX_RENDER:
+                raise ValueError(f"render of shape {arr.shape}")
+            img = Image.fromarray(arr.astype(np.uint8, copy=False)).convert("RGB")
             mpp = 2 * height * math.tan(float(cam.fov) / 2) / img.size[1]
             centre = (float(cam.look_at[0]), float(cam.look_at[1]))
         except Exception:                                  # no answer from the browser: rasterise

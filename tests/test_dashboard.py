@@ -211,9 +211,17 @@ def test_busy_indicator_and_errors_never_escape(dash):
         s.controls.h.value = 3.0
         assert s.wait_idle(10)
         assert s.busy_count >= 1 and not s.controls.busy.visible
-        # an exception inside a callback becomes a notification
+        # a value outside the widget's bounds is rejected on the server: the last good one stays
         s.controls.h.value = -1.0
-        assert any("h must be > 0" in b for _, b in s.notifications)
+        assert any(t == "Value rejected" and "h (s)" in b and "outside" in b for t, b in s.notifications)
+        assert s.controls.h.value == 3.0 and s.settings.h == 3.0
+        # an exception inside a callback becomes a notification
+        def boom(**changes):
+            raise RuntimeError("boom")
+        s.set = boom
+        s.controls.xg.value = not s.controls.xg.value
+        del s.set
+        assert any("RuntimeError: boom" in b for _, b in s.notifications)
         # the preset switch rebuilds the coefficient checkboxes
         s.controls.preset.value = "linear"
         assert s.wait_idle(10)
@@ -237,6 +245,7 @@ def test_upload_validates_and_adds_a_track(session, tmp_path):
         up._impl.value = UploadedFile("my_trial.csv", path.read_bytes())
         for cb in up._impl.update_cb:
             cb(GuiEvent(client=None, client_id=None, target=up))
+    assert session.wait_tasks(60)                            # read off the callback thread
     assert "my_trial" in session.tracks
     name = "my_trial_2"                                      # the second upload gets a unique name
     assert "Track: my_trial_2" in session.controls.manoeuvre.options

@@ -125,3 +125,66 @@ def test_dashboard_in_headless_chromium(browser, served, tmp_path):
     foreign = [u for u in requests if not _local(u, port)]
     assert requests and not foreign, f"non-local requests: {foreign}"
     ctx.close()
+
+
+def test_upload_limit_in_headless_chromium(browser, served, tmp_path):
+    """The browser's chunked upload meets the server-side cap: a file over the limit is refused
+    as its transfer starts (the button is usable again at once), a small track is read and added."""
+    from shipid.dashboard.guard import MB, Limits
+    from shipid.engine.io import write_track
+
+    url, dash = served
+    dash.limits = Limits(max_upload_bytes=1 * MB)                         # for the sessions opened now
+    ctx = browser.new_context(viewport={"width": 1600, "height": 900})
+    page = ctx.new_page()
+    try:
+        page.goto(url)
+        page.get_by_text("Surge force X").first.wait_for(timeout=30_000)
+        big = tmp_path / "huge.csv"
+        big.write_bytes(b"t_s,x_m,y_m,psi_deg,delta_deg,n_rps\n" + b"0,0,0,0,0,1\n" * (3 * MB // 12))
+        page.get_by_role("tab", name="Data").click()
+        button = page.get_by_role("button", name="Upload track (CSV or SIMMAN .dat)")
+        file_input = page.locator("input[type=file]")
+        file_input.set_input_files(str(big))
+        page.get_by_text("is over the 1 MB limit").first.wait_for(timeout=15_000)
+        end = time.monotonic() + 10
+        while not button.is_enabled() and time.monotonic() < end:       # disabled while "uploading"
+            time.sleep(0.05)
+        assert button.is_enabled()
+        tr = next(t for t in dash.tracks if t.name == "zigzag_10_10_port")
+        small = write_track(tr, tmp_path / "browser_trial.csv")
+        (tmp_path / "browser_trial.meta.json").unlink(missing_ok=True)
+        file_input.set_input_files(str(small))
+        page.get_by_label("browser_trial", exact=True).wait_for(timeout=30_000)
+        page.get_by_text("Track loaded").first.wait_for(timeout=5_000)
+    finally:
+        ctx.close()
+
+
+def test_typing_a_number_through_out_of_range_prefixes(browser, served):
+    """Typing 0.05 into 'h (s)' (minimum 0.01) sends 0 on the way: the server refuses it (a
+    notification) without resetting the field under the typist's fingers, and takes 0.05."""
+    url, dash = served
+    ctx = browser.new_context(viewport={"width": 1600, "height": 900})
+    page = ctx.new_page()
+    try:
+        n0 = len(dash.sessions)
+        page.goto(url)
+        page.get_by_text("Surge force X").first.wait_for(timeout=30_000)
+        end = time.monotonic() + 10
+        while len(dash.sessions) <= n0 and time.monotonic() < end:
+            time.sleep(0.05)
+        session = list(dash.sessions.values())[-1]
+        assert session.wait_idle(20)
+        page.get_by_role("tab", name="Numerics").click()
+        field = page.get_by_label("h (s)", exact=True)
+        field.fill("")
+        field.press_sequentially("0.05", delay=120)
+        end = time.monotonic() + 10
+        while session.settings.h != 0.05 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert session.settings.h == 0.05 and field.input_value() == "0.05"
+        assert session.rejections.count.get("h (s)", 0) >= 1               # the 0 on the way
+        page.get_by_text("is outside 0.01").first.wait_for(timeout=5_000)
+    finally:
+        ctx.close()

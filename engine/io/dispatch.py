@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..track import Track
+from .limits import read_head
 from .location import fail as _fail
 from .mapped import ColumnMapping, load_mapped
 from .shipid_csv import read_track
@@ -22,13 +23,7 @@ def detect_format(path) -> str:
     """'simman-hsva', 'simman-marin' or 'shipid' from the file name and first line; InputError if
     the evidence is missing or contradictory."""
     path = Path(path)
-    if not path.exists():
-        _fail(path, "file not found")
-    try:
-        with open(path, "rb") as f:
-            head = f.read(256).split(b"\n", 1)[0].decode("latin-1").strip().upper()
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
+    head = read_head(path, 256).split(b"\n", 1)[0].decode("latin-1").strip().upper()   # regular files only
     stem = path.stem.upper()
     by_name = ("simman-hsva" if stem.startswith("HSVA") and _HSVA_RE.search(path.stem) else
                "simman-marin" if stem.startswith("MARIN") and _MARIN_RE.search(path.stem) else None)

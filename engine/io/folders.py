@@ -13,6 +13,7 @@ from pathlib import Path
 from ..errors import InputError, warn
 from ..track import Track
 from .dispatch import detect_format, load_track
+from .limits import read_head
 from .location import fail as _fail
 from .manifest import MANIFEST_NAME, read_manifest
 from .shipid_csv import SIDECAR_SUFFIX
@@ -22,11 +23,7 @@ TRACK_SUFFIXES = (".csv", ".dat", ".txt", ".tsv", ".log")
 
 
 def _first_line(path: Path) -> str:
-    try:
-        with open(path, "rb") as f:
-            return f.read(4096).split(b"\n", 1)[0].decode("latin-1")
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
+    return read_head(path, 4096).split(b"\n", 1)[0].decode("latin-1")      # regular files only
 
 
 def classify(path, mapping=None) -> tuple[str | None, str]:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from .. import columns as C
 from ..track import Track
+from .limits import shorten
 from .location import fail as _fail
 from .output import write_text
 from .shipid_csv import _json_default, _load_json, _meta_to_json, read_track
@@ -33,6 +34,9 @@ def read_manifest(directory) -> dict | None:
         f = entry.get("file") if isinstance(entry, dict) else entry
         if not isinstance(f, str) or not f:
             _fail(mpath, f"entry {i + 1} of 'tracks' has no 'file' name")
+        if len(f) > 4096 or any(ord(ch) < 32 or ord(ch) == 127 for ch in f):
+            _fail(mpath, f"entry {i + 1} of 'tracks': file name {shorten(repr(f))} is longer than 4096 characters "
+                  "or holds control characters")
         files.append(f)
     if not isinstance(raw.get("description", ""), str):
         _fail(mpath, "field 'description' must be a string")

@@ -1,6 +1,7 @@
 """Mapped CSV: any delimited text log read through a column mapping (JSON), see `ColumnMapping`."""
 from __future__ import annotations
 
+import codecs
 import csv
 import math
 from dataclasses import asdict, dataclass
@@ -12,6 +13,7 @@ import pandas as pd
 from .. import columns as C
 from ..errors import InputError
 from ..track import Track, TrackMeta
+from .limits import SCALE_RANGE, check_columns, check_magnitude, check_rows, limit, parse_numbers, shorten, show
 from .location import fail as _fail
 from .text import check_ascii as _check_ascii
 from .text import read_json, read_lines
@@ -30,6 +32,9 @@ _UNITS = {
 }
 _UNIT_KIND = {"t": "t", "x": "x", "y": "x", "psi": "psi", "delta": "psi", "n": "n", "u": "u",
               "v": "u", "r": "r", "thrust": "thrust", "lat": "lat", "lon": "lat"}
+# SI unit (io.limits.MAGNITUDES) of each converted quantity (lat/lon: checked as coordinates)
+_SI_UNIT = {"x": "m", "y": "m", "psi": "rad", "delta": "rad", "n": "rps", "u": "mps", "v": "mps",
+            "r": "radps", "thrust": "N"}
 _QUANTITIES = ("t", "x", "y", "psi", "delta", "n", "u", "v", "r", "thrust", "lat", "lon")
 _MAPPING_OPTIONS = ("rudder_sign", "unwrap_heading", "delimiter", "header_lines", "has_header",
                     "encoding", "comment", "decimal", "step_s", "max_gap_s", "name", "ship",
@@ -135,12 +140,34 @@ class ColumnMapping:
             raise InputError(f"{where}: decimal ',' needs another delimiter (';', tab or whitespace)")
         if isinstance(self.header_lines, bool) or not isinstance(self.header_lines, int) or self.header_lines < 0:
             raise InputError(f"{where}: header_lines must be an integer >= 0, got {self.header_lines!r}")
+        if self.header_lines > limit("rows"):
+            raise InputError(f"{where}: header_lines = {self.header_lines} is more than the limit of "
+                             f"{limit('rows'):,} rows")
+        for key in ("unwrap_heading", "has_header"):
+            if not isinstance(getattr(self, key), bool):
+                raise InputError(f"{where}: {key} must be true or false, got {getattr(self, key)!r}")
+        for key in ("encoding", "comment", "name", "ship", "manoeuvre"):
+            val = getattr(self, key)
+            if not isinstance(val, str):
+                raise InputError(f"{where}: {key} must be a string, got {show(repr(val))}")
+            if len(val) > limit("name_chars") or any(ord(ch) < 32 or ord(ch) == 127 for ch in val):
+                raise InputError(f"{where}: {key} {show(val)} is longer than {limit('name_chars')} "
+                                 "characters or holds control characters")
+        try:
+            text_codec = codecs.lookup(self.encoding)._is_text_encoding
+        except LookupError:
+            text_codec = False
+        if not text_codec:
+            raise InputError(f"{where}: unknown text encoding {show(self.encoding)} (e.g. utf-8, cp1252, latin-1)")
         for key in ("step_s", "max_gap_s"):
             val = getattr(self, key)
-            if val is not None and not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            if val is not None and not (isinstance(val, (int, float)) and not isinstance(val, bool)
+                                        and math.isfinite(val) and val > 0):
                 raise InputError(f"{where}: {key} must be a number > 0 s, got {val!r}")
-        if not (isinstance(self.scale, (int, float)) and math.isfinite(self.scale) and self.scale > 0):
-            raise InputError(f"{where}: scale must be > 0, got {self.scale!r}")
+        if not (isinstance(self.scale, (int, float)) and not isinstance(self.scale, bool)
+                and math.isfinite(self.scale) and SCALE_RANGE[0] <= self.scale <= SCALE_RANGE[1]):
+            raise InputError(f"{where}: scale must be a number in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}] "
+                             f"(model scale; 1 = full scale), got {self.scale!r}")
 
     # --- (de)serialisation
     @classmethod
@@ -223,10 +250,13 @@ def latlon_to_local(lat_deg, lon_deg, lat0_deg=None, lon0_deg=None):
     return north, east, gamma
 
 
-def _split_line(s: str, delimiter: str):
+def _split_line(path, s: str, delimiter: str, line_no: int):
     if delimiter == "whitespace":
         return s.split()
-    return next(csv.reader([s], delimiter=delimiter, skipinitialspace=True))
+    try:
+        return next(csv.reader([s], delimiter=delimiter, skipinitialspace=True), [])
+    except csv.Error as e:
+        _fail(path, f"malformed line: {e}", line=line_no)
 
 
 def _read_mapped_rows(path, mapping: ColumnMapping):
@@ -241,23 +271,29 @@ def _read_mapped_rows(path, mapping: ColumnMapping):
     if mapping.has_header:
         if i >= len(lines):
             _fail(path, "no header line with the column names")
-        header = [c.strip() for c in _split_line(lines[i], mapping.delimiter)]
+        header = [c.strip() for c in _split_line(path, lines[i], mapping.delimiter, i + 1)]
         header_line = i + 1
+        check_columns(path, len(header), line=header_line)
         i += 1
     else:
         header, header_line = None, None
     rows, line_nos = [], []
     ncols = len(header) if header else None
+    max_rows = limit("rows")
     for j in range(i, len(lines)):
         s = lines[j]
         if skip(s):
             continue
-        cells = _split_line(s, mapping.delimiter)
+        _check_ascii(path, j + 1, s)          # before splitting: str.split() also splits at NBSP
+        cells = _split_line(path, s, mapping.delimiter, j + 1)
         if ncols is None:
             ncols = len(cells)
+            check_columns(path, ncols, line=j + 1)
         if len(cells) != ncols:
             what = "the header has" if header else "the first data row has"
             _fail(path, f"{len(cells)} fields but {what} {ncols} columns", line=j + 1)
+        if len(rows) >= max_rows:
+            check_rows(path, len(rows) + 1)
         rows.append(cells)
         line_nos.append(j + 1)
     if len(rows) < 2:
@@ -285,35 +321,31 @@ def _numbers(path, rows, line_nos, j, name, decimal):
     cells = [r[j].strip() for r in rows]
     if decimal == ",":
         cells = [c.replace(",", ".") for c in cells]
-    try:
-        out = np.array(cells, dtype=float)
-    except ValueError:
-        for c, ln in zip(cells, line_nos):
-            try:
-                float(c)
-            except ValueError:
-                what = "empty value" if not c else f"{c!r} is not a number"
-                _fail(path, what, line=ln, col=f"'{name}'")
-        raise AssertionError("unreachable")
-    bad = np.flatnonzero(~np.isfinite(out))
-    if bad.size:
-        _fail(path, f"value {cells[bad[0]]!r} is not finite", line=line_nos[bad[0]], col=f"'{name}'")
-    return out
+    return parse_numbers(path, cells, [int(x) for x in line_nos], f"'{shorten(name)}'")
 
 
 def _times(path, rows, line_nos, j, name, unit, decimal="."):
     if unit.lower() != "iso8601":
         return _numbers(path, rows, line_nos, j, name, decimal) * _UNITS["t"][unit.lower()]
     cells = [r[j].strip() for r in rows]
+    nmax = limit("number_chars")
+    for c, ln in zip(cells, line_nos):
+        if len(c) > nmax:
+            _fail(path, f"a date-time of {len(c)} characters ({c[:24]!r}...), more than the limit of {nmax}",
+                  line=ln, col=f"'{shorten(name)}'")
     try:
         ts = pd.to_datetime(pd.Series(cells), utc=True, format="ISO8601")
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, OverflowError):
         for c, ln in zip(cells, line_nos):
             try:
                 pd.to_datetime(c, utc=True, format="ISO8601")
-            except (ValueError, TypeError):
-                _fail(path, f"{c!r} is not an ISO 8601 date-time", line=ln, col=f"'{name}'")
-        raise
+            except (ValueError, TypeError, OverflowError):
+                _fail(path, f"{show(c)} is not an ISO 8601 date-time", line=ln, col=f"'{shorten(name)}'")
+        _fail(path, "the date-times cannot be read together (mixed time zones or formats?)",
+              col=f"'{shorten(name)}'")
+    if ts.isna().any():
+        i = int(np.flatnonzero(ts.isna().to_numpy())[0])
+        _fail(path, f"{show(cells[i])} is not an ISO 8601 date-time", line=line_nos[i], col=f"'{shorten(name)}'")
     return (ts - ts.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
 
 
@@ -321,8 +353,6 @@ def _mapped_raw(path, mapping: ColumnMapping):
     """Parsed, converted (SI) samples of a mapped file before gap handling and resampling."""
     path = Path(path)
     header, header_line, rows, line_nos, ncols = _read_mapped_rows(path, mapping)
-    for r, ln in zip(rows, line_nos):
-        _check_ascii(path, int(ln), "".join(r))
     idx = {}
     for q in _QUANTITIES:
         spec = getattr(mapping, q)
@@ -330,12 +360,16 @@ def _mapped_raw(path, mapping: ColumnMapping):
             idx[q] = (_column_index(path, mapping, header, header_line, q, spec, ncols), spec)
     jt, st = idx["t"]
     t = _times(path, rows, line_nos, jt, st.column, st.unit, mapping.decimal)
+    check_magnitude(path, t, C.T, line_nos, f"'{shorten(st.column)}'", file_values=[r[jt] for r in rows])
     vals = {}
     for q, (j, spec) in idx.items():
         if q == "t":
             continue
         vals[q] = _numbers(path, rows, line_nos, j, spec.column, mapping.decimal) * \
             _UNITS[_UNIT_KIND[q]][spec.unit.lower()]
+        if q in _SI_UNIT:
+            check_magnitude(path, vals[q], "", line_nos, f"'{shorten(spec.column)}'",
+                            file_values=[r[j] for r in rows], unit_key=_SI_UNIT[q])
     out = {}
     gamma = 0.0
     if "lat" in vals:
@@ -358,7 +392,8 @@ def _mapped_raw(path, mapping: ColumnMapping):
 
 
 def _segment_track(path, mapping, t, cols, step, part=None, line_range=None):
-    tg, res, resampled = uniform_or_resample(t, cols, step, unwrap=(C.PSI,) if mapping.unwrap_heading else ())
+    tg, res, resampled = uniform_or_resample(t, cols, step, unwrap=(C.PSI,) if mapping.unwrap_heading else (),
+                                             what=str(path))
     df = pd.DataFrame({C.T: tg, **res})
     order = [c for c in (C.T, C.X, C.Y, C.PSI, C.DELTA, C.N_PROP, C.U, C.V, C.R, C.THRUST) if c in df]
     name = mapping.name or path.stem

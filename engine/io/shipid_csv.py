@@ -6,19 +6,36 @@ Every problem with a file raises InputError naming the file and, where it applie
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
+import re
+from array import array
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .. import columns as C
+from ..errors import InputError
 from ..track import Track, TrackMeta
+from .limits import (
+    MAGNITUDES,
+    NUMBER_RE,
+    SCALE_RANGE,
+    TINY,
+    check_columns,
+    check_line_chars,
+    check_magnitude,
+    check_rows,
+    limit,
+    parse_numbers,
+    shorten,
+    unit_of,
+)
 from .location import fail as _loc_fail
 from .output import check_output, write_files
-from .text import check_ascii, read_json, read_text
+from .text import check_ascii, read_json, read_text, warn_unterminated
+from .timebase import check_gaps
 
 TRACK_SCHEMA = "shipid.track/1"
 SIDECAR_SUFFIX = ".meta.json"
@@ -180,6 +197,7 @@ def track_files(track: Track, path) -> list[tuple[Path, str]]:
         _fail(side, f"field 'rudder_sign' is {meta.rudder_sign!r}; must be 'starboard' or 'port'")
     if not (isinstance(meta.scale, (int, float)) and math.isfinite(meta.scale) and meta.scale > 0):
         _fail(side, f"field 'scale' is {meta.scale!r}; must be a number > 0")
+    _validate_meta(side, {k: v for k, v in _meta_to_json(meta).items() if k != "extra"})   # as the reader
     df = track.data
     names = [str(c) for c in df.columns]
     if len(set(names)) != len(names):
@@ -205,10 +223,17 @@ def track_files(track: Track, path) -> list[tuple[Path, str]]:
             i = int(np.argmax(bad))
             _fail(path, f"track '{meta.name}' has a non-finite value ({values[i]}) in row {i + 1}; "
                   "files may not contain NaN or inf", col=fname)
+        key = unit_of(col)
+        if key is not None and np.any(np.abs(values) > MAGNITUDES[key][0] * (1 + 1e-12)):
+            i = int(np.argmax(np.abs(values) > MAGNITUDES[key][0] * (1 + 1e-12)))
+            _fail(path, f"track '{meta.name}' has a value ({values[i]!r} in SI units) in row {i + 1} beyond "
+                  f"the input limit |value| <= {MAGNITUDES[key][1]}, which the reader would reject", col=fname)
         if col == C.DELTA and meta.rudder_sign == "port":
             values = -values          # file and sidecar stay in the source's convention
         if factor is not None:
             values = _rad_to_file_deg(values)
+        # the reader rejects non-zero magnitudes below TINY (underflows): written as (signed) zero
+        values = np.where(np.abs(values) < TINY, values * 0.0, values)
         file_cols.append(fname)
         arrays.append(values)
     t = arrays[0]
@@ -217,6 +242,12 @@ def track_files(track: Track, path) -> list[tuple[Path, str]]:
         i = int(np.argmax(step <= 0)) + 1
         _fail(path, f"track '{meta.name}': time is not strictly increasing at row {i + 1} "
               f"(t_s = {t[i]!r} after {t[i - 1]!r})", col="t_s")
+    check_rows(path, len(t))
+    check_columns(path, len(file_cols))
+    try:
+        check_gaps(path, t, np.arange(2, t.size + 2), "'t_s'")
+    except InputError as e:
+        raise InputError(f"{e}; the reader would reject it (track '{meta.name}')") from None
     try:
         meta_text = json.dumps(_meta_to_json(meta), indent=2, ensure_ascii=False,
                                default=_json_default, allow_nan=False) + "\n"
@@ -244,92 +275,59 @@ def _load_json(path: Path):
 
 def _read_sidecar(side: Path) -> dict:
     """Validated metadata fields from a sidecar (missing fields are filled in by the caller)."""
-    raw = _load_json(side)
+    return _validate_meta(side, _load_json(side))
+
+
+def _validate_meta(side: Path, raw) -> dict:
+    """The metadata fields of a sidecar document, validated (the reader's and the writer's rules)."""
     if not isinstance(raw, dict):
         _fail(side, "must contain a JSON object with the track metadata")
     schema = raw.get("schema", TRACK_SCHEMA)
     if schema != TRACK_SCHEMA:
-        _fail(side, f"field 'schema' is {schema!r}; this version reads {TRACK_SCHEMA!r}")
+        _fail(side, f"field 'schema' is {shorten(repr(schema))}; this version reads {TRACK_SCHEMA!r}")
     unknown = [k for k in raw if k not in _META_FIELDS and k != "schema"]
     if unknown:
-        _fail(side, f"unknown field '{unknown[0]}'; accepted fields: schema, {', '.join(_META_FIELDS)}")
+        _fail(side, f"unknown field {shorten(repr(unknown[0]))}; accepted fields: schema, {', '.join(_META_FIELDS)}")
     out = {}
     for key in ("name", "ship", "manoeuvre", "source"):
         if key in raw:
             if not isinstance(raw[key], str):
-                _fail(side, f"field '{key}' must be a string, got {raw[key]!r}")
+                _fail(side, f"field '{key}' must be a string, got {shorten(repr(raw[key]))}")
+            n = limit("name_chars") * (16 if key == "source" else 1)
+            if len(raw[key]) > n or any(ord(ch) < 32 or ord(ch) == 127 for ch in raw[key]):
+                _fail(side, f"field '{key}' ({shorten(repr(raw[key]))}) is longer than {n} characters or "
+                      "holds control characters (line breaks, tabs)")
             out[key] = raw[key]
     if "scale" in raw:
         s = raw["scale"]
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s <= 0:
-            _fail(side, f"field 'scale' is {s!r}; must be a number > 0 (1 = full scale)")
+            _fail(side, f"field 'scale' is {shorten(repr(s))}; must be a number > 0 (1 = full scale)")
+        if not SCALE_RANGE[0] <= s <= SCALE_RANGE[1]:
+            _fail(side, f"field 'scale' is {s!r}; a model scale lies in [{SCALE_RANGE[0]:g}, "
+                  f"{SCALE_RANGE[1]:g}] (1 = full scale)")
         out["scale"] = float(s)
     if "rudder_sign" in raw:
         if raw["rudder_sign"] not in RUDDER_SIGNS:
-            _fail(side, f"field 'rudder_sign' is {raw['rudder_sign']!r}; must be 'starboard' "
+            _fail(side, f"field 'rudder_sign' is {shorten(repr(raw['rudder_sign']))}; must be 'starboard' "
                   "(positive rudder turns to starboard) or 'port'")
         out["rudder_sign"] = raw["rudder_sign"]
     if "extra" in raw:
         if not isinstance(raw["extra"], dict):
-            _fail(side, f"field 'extra' must be a JSON object, got {raw['extra']!r}")
+            _fail(side, f"field 'extra' must be a JSON object, got {shorten(repr(raw['extra']))}")
         out["extra"] = tuple((k, _freeze(v)) for k, v in raw["extra"].items())
     return out
 
 
 def _parse_column(path, cells, lines, col, col_index):
-    try:
-        return np.fromiter(map(float, cells), dtype=np.float64, count=len(cells))
-    except ValueError:
-        pass
-    for i, s in enumerate(cells):
-        try:
-            float(s)
-        except ValueError:
-            what = "empty value" if not s.strip() else f"{s!r} is not a number"
-            _fail(path, f"{what} (column {col_index})", line=lines[i], row=i + 1, col=col)
-    raise AssertionError("unreachable")
+    return parse_numbers(path, cells, lines, f"'{col}'")
 
 
-def read_track(path, *, name=None) -> Track:
-    """Read and validate a track CSV (and its optional ``<stem>.meta.json`` sidecar).
+# characters of a data block that holds nothing but decimal literals and separators (fast path)
+_FOREIGN_CSV = re.compile(r"[^0-9.eE+\- \t\r\n,]")
 
-    Returns a Track with SI engine columns (angles in radians, rudder positive to starboard)."""
-    path = Path(path)
-    text = read_text(path, "utf-8")
-    if not text.strip():
-        _fail(path, "file is empty; expected a header line (t_s,x_m,y_m,psi_deg,delta_deg,n_rps,...) "
-              "and at least 2 data rows")
-    physical = list(io.StringIO(text, newline=""))
-    ascii_text = text.isascii()            # numbers are ASCII (io.text policy); checked per row if not
-    reader = csv.reader(physical, skipinitialspace=True)
-    header = None
-    rows, lines = [], []
-    try:
-        for rec in reader:
-            if not rec or (len(rec) == 1 and not rec[0].strip()):
-                continue                      # blank line
-            if header is None:
-                header = [c.strip() for c in rec]
-                header_line = reader.line_num
-                continue
-            if len(rec) != len(header):
-                last = reader.line_num == len(physical)
-                if len(rec) > len(header):
-                    hint = " - extra values or separators"
-                elif last:
-                    hint = " - the file looks truncated"
-                else:
-                    hint = " - values are missing"
-                _fail(path, f"{len(rec)} fields but the header has {len(header)} columns{hint}",
-                      line=reader.line_num, row=len(rows) + 1)
-            if not ascii_text:
-                check_ascii(path, reader.line_num, physical[reader.line_num - 1])
-            rows.append(rec)
-            lines.append(reader.line_num)
-    except csv.Error as e:
-        _fail(path, f"malformed CSV: {e}", line=reader.line_num)
 
-    # header
+def _header_columns(path, header, header_line):
+    """(engine column names, factors to SI, {engine column: index}) of a validated header."""
     if len(header) == 1 and any(sep in header[0] for sep in ";\t"):
         _fail(path, "columns must be separated by commas (found ';' or tab in the header)",
               line=header_line)
@@ -340,7 +338,7 @@ def read_track(path, *, name=None) -> Track:
         try:
             ecol, factor = _file_column_to_engine(col)
         except ValueError as e:
-            _fail(path, f"{e} (column {j + 1})", line=header_line, col=col)
+            _fail(path, f"{e} (column {j + 1})", line=header_line, col=shorten(col))
         if ecol in seen:
             other = header[seen[ecol]]
             what = "is given twice" if other == col else f"and '{other}' give the same quantity; keep one"
@@ -350,32 +348,151 @@ def read_track(path, *, name=None) -> Track:
         factors.append(factor)
     missing = [_REQUIRED_HELP[c] for c in C.REQUIRED if c not in seen]
     if missing:
-        _fail(path, f"missing required column(s): {'; '.join(missing)} (header has: {', '.join(header)})",
-              line=header_line)
-    if len(rows) < 2:
-        _fail(path, f"has {len(rows)} data row{'s' if len(rows) != 1 else ''}; a track needs at least 2")
+        _fail(path, f"missing required column(s): {'; '.join(missing)} (header has: "
+              f"{shorten(', '.join(header), 200)})", line=header_line)
+    return engine_cols, factors, seen
 
-    # values
+
+def _line_start(text: str, line_no: int) -> int:
+    """Offset of the first character of physical line `line_no` (1-based; CR LF, CR or LF ends)."""
+    pos = 0
+    for _ in range(line_no - 1):
+        m = _LINE_END.search(text, pos)
+        if m is None:
+            return len(text)
+        pos = m.end()
+    return pos
+
+
+_LINE_END = re.compile(r"\r\n|\r|\n")
+
+
+def _physical_lines(text: str):
+    """The lines of `text` with their ends (CR LF, CR or LF), one at a time."""
+    pos = 0
+    for m in _LINE_END.finditer(text):
+        yield text[pos:m.end()]
+        pos = m.end()
+    if pos < len(text):
+        yield text[pos:]
+
+
+def _raw_line(text: str, line_no: int) -> str:
+    start = _line_start(text, line_no)
+    m = _LINE_END.search(text, start)
+    return text[start: m.start() if m else len(text)]
+
+
+def _raw_cell(text, line_no, j) -> str:
+    """The cell j of physical line `line_no` as written (for a message)."""
+    rec = next(csv.reader([_raw_line(text, line_no)], skipinitialspace=True), [])
+    return rec[j] if j < len(rec) else ""
+
+
+def read_track(path, *, name=None, max_gap_s=None) -> Track:
+    """Read and validate a track CSV (and its optional ``<stem>.meta.json`` sidecar).
+
+    Returns a Track with SI engine columns (angles in radians, rudder positive to starboard).
+    The input limits of ``limits.FILE_LIMITS`` and ``limits.MAGNITUDES`` apply; an interval between
+    time stamps longer than ``max_gap_s`` (default 10 x the median interval) is an error naming
+    both lines: such a track has missing data that interpolation would bridge with a straight line.
+    Memory: the text, 8 bytes per value and the time column's cells (~4 x the file size)."""
+    path = Path(path)
+    text = read_text(path, "utf-8")
+    if not text.strip():
+        _fail(path, "file is empty; expected a header line (t_s,x_m,y_m,psi_deg,delta_deg,n_rps,...) "
+              "and at least 2 data rows")
+    check_line_chars(path, text)
+    n_physical = text.count("\n") + text.count("\r") - text.count("\r\n") + (not text.endswith(("\n", "\r")))
+    ascii_text = text.isascii()            # numbers are ASCII (io.text policy); checked per row if not
+    nmax = limit("number_chars")
+    reader = csv.reader(_physical_lines(text), skipinitialspace=True)    # (io.StringIO would copy at 4 bytes a character)
+    header = None
+    values, t_cells, lines = [], [], []
+    max_rows = limit("rows")
+    strict = True
+    try:
+        for rec in reader:
+            if not rec or (len(rec) == 1 and not rec[0].strip()):
+                continue                      # blank line
+            if header is None:
+                header = [c.strip() for c in rec]
+                header_line = reader.line_num
+                check_columns(path, len(header), line=header_line)
+                engine_cols, factors, seen = _header_columns(path, header, header_line)
+                jt = seen[C.T]
+                values = [array("d") for _ in header]
+                # fast path when the data hold only digits, '.eE+-', blanks and separators, no cell
+                # longer than the limit: float() then accepts exactly the decimal literals
+                body = _line_start(text, header_line + 1)
+                strict = bool(_FOREIGN_CSV.search(text, body))
+                continue
+            if len(rec) != len(header):
+                last = reader.line_num == n_physical
+                if len(rec) > len(header):
+                    hint = " - extra values or separators"
+                elif last:
+                    hint = " - the file looks truncated"
+                else:
+                    hint = " - values are missing"
+                _fail(path, f"{len(rec)} fields but the header has {len(header)} columns{hint}",
+                      line=reader.line_num, row=len(lines) + 1)
+            if not ascii_text and not "".join(rec).isascii():
+                check_ascii(path, reader.line_num, _raw_line(text, reader.line_num))
+            if len(lines) >= max_rows:
+                check_rows(path, len(lines) + 1)
+            try:
+                if strict or max(map(len, rec)) > nmax:
+                    for cell in rec:
+                        if len(cell) > nmax or not NUMBER_RE.fullmatch(cell):
+                            raise ValueError(cell)
+                for a, cell in zip(values, rec):
+                    a.append(float(cell))
+            except ValueError:
+                for j, cell in enumerate(rec):      # the message of the first bad cell
+                    parse_numbers(path, [cell], [reader.line_num], f"'{header[j]}'", row_offset=len(lines))
+                _fail(path, "a value is not a number", line=reader.line_num, row=len(lines) + 1)
+            t_cells.append(rec[jt])
+            lines.append(reader.line_num)
+    except csv.Error as e:
+        _fail(path, f"malformed CSV: {e}", line=reader.line_num)
+
+    if header is None:
+        _fail(path, "no header line (t_s,x_m,y_m,psi_deg,delta_deg,n_rps,...) and no data rows")
+    n_rows = len(lines)
+    if n_rows < 2:
+        _fail(path, f"has {n_rows} data row{'s' if n_rows != 1 else ''}; a track needs at least 2")
+    warn_unterminated(path, text, n_physical)
+
+    # values: finite, 0 or at least TINY, within the magnitudes
     data = {}
     for j, (col, ecol, factor) in enumerate(zip(header, engine_cols, factors)):
-        values = _parse_column(path, [r[j] for r in rows], lines, col, j + 1)
-        bad = ~np.isfinite(values)
+        v = np.frombuffer(values[j], dtype=np.float64).copy()
+        values[j] = None
+        a = np.abs(v)
+        bad = ~np.isfinite(v) | ((a > 0) & (a < TINY))
         if bad.any():
             i = int(np.argmax(bad))
-            what = "NaN (a missing value)" if np.isnan(values[i]) else "infinite"
-            _fail(path, f"value {rows[i][j].strip()!r} is {what}; every value must be a finite number",
-                  line=lines[i], row=i + 1, col=col)
-        data[ecol] = values * factor if factor is not None else values
+            parse_numbers(path, [_raw_cell(text, lines[i], j)], [lines[i]], f"'{col}'", row_offset=i)
+        si = v * factor if factor is not None else v
+        key = unit_of(ecol)
+        if key is not None and np.any(np.abs(si) > MAGNITUDES[key][0] * (1 + 1e-12)):
+            i = int(np.argmax(np.abs(si) > MAGNITUDES[key][0] * (1 + 1e-12)))
+            check_magnitude(path, si[i:i + 1], ecol, [lines[i]], f"'{col}'",
+                            file_values=[_raw_cell(text, lines[i], j)], row_offset=i)
+        data[ecol] = si
+    del text
     t = data[C.T]
     step = np.diff(t)
     if (step <= 0).any():
         i = int(np.argmax(step <= 0)) + 1
         if step[i - 1] == 0:
-            msg = f"duplicate time stamp t_s = {rows[i][seen[C.T]].strip()} (same as line {lines[i - 1]})"
+            msg = f"duplicate time stamp t_s = {t_cells[i].strip()} (same as line {lines[i - 1]})"
         else:
-            msg = (f"time goes backwards: t_s = {rows[i][seen[C.T]].strip()} after "
-                   f"{rows[i - 1][seen[C.T]].strip()} on line {lines[i - 1]}; time must increase strictly")
+            msg = (f"time goes backwards: t_s = {t_cells[i].strip()} after "
+                   f"{t_cells[i - 1].strip()} on line {lines[i - 1]}; time must increase strictly")
         _fail(path, msg, line=lines[i], row=i + 1, col=header[seen[C.T]])
+    check_gaps(path, t, lines, f"'{header[seen[C.T]]}'", max_gap_s=max_gap_s)
 
     # metadata
     side = sidecar_path(path)

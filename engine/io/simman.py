@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .limits import check_magnitude, check_rows, limit, parse_numbers
 from .location import fail as _fail
 from .text import check_ascii as _check_ascii
 
@@ -16,12 +17,15 @@ HSVA_RE = re.compile(r"Z_(\d+)_(\d+)(?:_([PS]))?$", re.I)
 MARIN_RE = re.compile(r"zz_([+-]?\d+)_m$", re.I)
 
 
-def parse_whitespace_rows(path, lines, first: int, names: tuple, *, skip_empty_fields=True):
+def parse_whitespace_rows(path, lines, first: int, names: tuple, *, units=None, skip_empty_fields=True):
     """Parse data lines ``lines[first:]`` (whitespace separated, len(names) numbers each).
 
-    Blank lines (or lines of tabs only) are skipped.  Returns (array (n, k), line numbers)."""
+    Numbers are strict ASCII decimal literals (``limits.parse_numbers``); ``units``: per column
+    (MAGNITUDES key, factor to SI) for the magnitude limits.  Blank lines (or lines of tabs only)
+    are skipped.  Returns (array (n, k), line numbers)."""
     k = len(names)
     rows, line_nos = [], []
+    max_rows = limit("rows")
     for i in range(first, len(lines)):
         s = lines[i]
         if not s.strip():
@@ -33,26 +37,23 @@ def parse_whitespace_rows(path, lines, first: int, names: tuple, *, skip_empty_f
             _fail(path, f"{len(cells)} values but this format has {k} columns "
                   f"({', '.join(names)})" + (" - the file looks truncated" if len(cells) < k and i == len(lines) - 1 else ""),
                   line=ln)
+        if len(rows) >= max_rows:
+            check_rows(path, len(rows) + 1)
         rows.append(cells)
         line_nos.append(ln)
     if len(rows) < 2:
         _fail(path, f"has {len(rows)} data rows; a track needs at least 2")
-    try:
-        arr = np.array(rows, dtype=float)
-    except ValueError:
-        for r, ln in zip(rows, line_nos):
-            for j, c in enumerate(r):
-                try:
-                    float(c)
-                except ValueError:
-                    _fail(path, f"{c!r} is not a number", line=ln, col=f"{j + 1} ({names[j]})")
-        raise AssertionError("unreachable")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        _fail(path, f"value {rows[i][j]!r} is not finite", line=line_nos[i], col=f"{j + 1} ({names[j]})")
-    return arr, np.asarray(line_nos)
-
+    cols = []
+    for j in range(k):
+        cells = [r[j] for r in rows]
+        where = f"{j + 1} ({names[j]})"
+        v = parse_numbers(path, cells, line_nos, where, row_offset=None)
+        if units is not None and units[j] is not None:
+            key, factor = units[j]
+            check_magnitude(path, v * factor, "", line_nos, where, file_values=cells, unit_key=key,
+                            row_offset=None)
+        cols.append(v)
+    return np.column_stack(cols), np.asarray(line_nos)
 
 
 def parse_simman_name(path) -> dict:

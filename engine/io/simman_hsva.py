@@ -26,6 +26,9 @@ from .timebase import check_times, uniform_or_resample
 
 _DEG = math.pi / 180.0
 _HSVA_COLS = ("time", "x", "y", "psi", "u", "v", "r", "roll", "delta", "n", "thrust", "torque")
+# io.limits.MAGNITUDES key and factor to SI of each column
+_HSVA_UNITS = (("s", 1.0), ("m", 1.0), ("m", 1.0), ("rad", _DEG), ("mps", 1.0), ("mps", 1.0), ("radps", _DEG),
+               ("rad", _DEG), ("rad", _DEG), ("rps", 1.0), ("N", 1.0), ("Nm", 1.0))
 
 
 def load_hsva(path, *, max_gap_s: float | None = None, name: str | None = None) -> Track:
@@ -40,7 +43,7 @@ def load_hsva(path, *, max_gap_s: float | None = None, name: str | None = None) 
     if len(lines) < 6:
         _fail(path, f"has {len(lines)} lines; an HSVA file has 4 header lines and data rows")
     header = [s.strip() for s in lines[:4]]
-    a, line_nos = parse_whitespace_rows(path, lines, 4, _HSVA_COLS)
+    a, line_nos = parse_whitespace_rows(path, lines, 4, _HSVA_COLS, units=_HSVA_UNITS)
     t = a[:, 0]
     steps = np.diff(t)
     step = float(np.median(steps[steps > 0])) if np.any(steps > 0) else 0.0
@@ -61,7 +64,7 @@ def load_hsva(path, *, max_gap_s: float | None = None, name: str | None = None) 
         C.DELTA: -a[:, 8] * _DEG,                          # source: positive to port
         C.N_PROP: a[:, 9], C.THRUST: a[:, 10], "torque_Nm": a[:, 11],
     }
-    tg, cols, resampled = uniform_or_resample(t, cols, step, unwrap=(C.PSI,))
+    tg, cols, resampled = uniform_or_resample(t, cols, step, unwrap=(C.PSI,), what=str(path))
     df = pd.DataFrame({C.T: tg, **cols})
     df = df[[C.T, C.X, C.Y, C.PSI, C.DELTA, C.N_PROP, C.U, C.V, C.R, C.THRUST, "roll_rad", "torque_Nm"]]
     info = parse_simman_name(path)

@@ -44,9 +44,13 @@ from ..track import Track, TrackMeta
 from .location import fail as _fail
 from .simman import SIMMAN_SCALE, parse_simman_name, parse_whitespace_rows, quantum_3sig
 from .text import read_lines
+from .timebase import check_interval
 
 _DEG = math.pi / 180.0
 _MARIN_COLS = ("time", "x", "y", "roll", "psi", "dx/dt", "dy/dt", "roll rate", "r", "delta", "n")
+# io.limits.MAGNITUDES key and factor to SI of each column (n in rpm)
+_MARIN_UNITS = (("s", 1.0), ("m", 1.0), ("m", 1.0), ("rad", _DEG), ("rad", _DEG), ("mps", 1.0), ("mps", 1.0),
+                ("radps", _DEG), ("radps", _DEG), ("rad", _DEG), ("rps", 1.0 / 60.0))
 
 
 def _time_base(path, tq, line_nos):
@@ -127,11 +131,12 @@ def load_marin(path, *, recon_window_s: float = 60.0, name: str | None = None) -
     if len(lines) < 4:
         _fail(path, f"has {len(lines)} lines; a MARIN file has 2 header lines and data rows")
     header = [s.strip() for s in lines[:2]]
-    a, line_nos = parse_whitespace_rows(path, lines, 2, _MARIN_COLS)
+    a, line_nos = parse_whitespace_rows(path, lines, 2, _MARIN_COLS, units=_MARIN_UNITS)
     n = a.shape[0]
     if n < 20:
         _fail(path, f"has {n} data rows; too few to reconstruct the time base")
     t0, dt, tinfo = _time_base(path, a[:, 0], line_nos)
+    check_interval(path, dt, "1 (time)", what="the reconstructed sampling interval")
     t = t0 + dt * np.arange(n)
     window = float(recon_window_s)
     x, y, psi_deg = a[:, 1], a[:, 2], a[:, 4]

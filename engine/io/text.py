@@ -11,10 +11,12 @@ Text decoding (one strict rule for every format)
 """
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, warn
+from .limits import check_line_lengths, limit, read_limited, show
 from .location import fail as _fail
 from .location import line_col as _line_col
 
@@ -22,17 +24,10 @@ _SINGLE_BYTE = {"cp1252", "windows-1252", "latin-1", "latin1", "iso-8859-1", "is
                 "iso-8859-15", "cp1251", "cp850", "cp437"}
 
 
-def read_file_bytes(path) -> bytes:
-    """The bytes of a file; InputError naming the file if it is missing, a directory or unreadable."""
-    path = Path(path)
-    if not path.exists():
-        _fail(path, "file not found")
-    if path.is_dir():
-        _fail(path, "is a directory, not a track file")
-    try:
-        return path.read_bytes()
-    except OSError as e:
-        _fail(path, f"cannot read file: {e.strerror or e}")
+def read_file_bytes(path, kind: str = "track_bytes") -> bytes:
+    """The bytes of a regular file within the size limit ``limits.FILE_LIMITS[kind]``; InputError
+    naming the file if it is missing, a directory, a FIFO or device, too large or unreadable."""
+    return read_limited(Path(path), kind)
 
 
 def _is_utf8(raw: bytes) -> bool:
@@ -43,16 +38,43 @@ def _is_utf8(raw: bytes) -> bool:
         return False
 
 
-def read_lines(path, encoding: str) -> list[str]:
-    """Lines of a text file decoded strictly in ``encoding`` (rules in the module docstring)."""
-    return read_text(path, encoding).splitlines()
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
 
-def read_text(path, encoding: str = "utf-8") -> str:
+def split_lines(text: str) -> list[str]:
+    """Lines split at CR LF, CR or LF only (as editors number them; ``str.splitlines`` would also
+    split at form feeds, U+0085 and U+2028), without a last empty line."""
+    lines = _LINE_BREAK.split(text)
+    if lines and lines[-1] == "":
+        lines.pop()
+    return lines
+
+
+def read_lines(path, encoding: str, kind: str = "track_bytes") -> list[str]:
+    """Lines of a text file decoded strictly in ``encoding`` (rules in the module docstring), each
+    within the line-length limit."""
+    text = read_text(path, encoding, kind)
+    lines = split_lines(text)
+    check_line_lengths(path, lines)
+    warn_unterminated(path, text, len(lines))
+    return lines
+
+
+def warn_unterminated(path, text: str, n_lines: int) -> None:
+    """A warning when the last line has no line end: a file cut short at a number boundary cannot
+    be told from a complete one, and the missing line end is its only trace
+    (docs/measured_data.md#input-limits)."""
+    if text and not text.endswith(("\n", "\r")):
+        warn(f"{path}: line {n_lines} (the last) has no line end: if the file was cut short, its last "
+             "values may be truncated")
+
+
+def read_text(path, encoding: str = "utf-8", kind: str = "track_bytes") -> str:
     """A text file decoded strictly in ``encoding`` (a UTF-8 BOM is dropped); the rules of the
-    module docstring, errors naming line and column of the offending byte."""
+    module docstring, errors naming line and column of the offending byte.  The file must be a
+    regular file within the size limit ``limits.FILE_LIMITS[kind]``."""
     path = Path(path)
-    raw = read_file_bytes(path)
+    raw = read_file_bytes(path, kind)
     enc = encoding.lower().replace("_", "-")
     try:
         codecs_name = "utf-8-sig" if enc in ("utf-8", "utf8", "utf-8-sig") else encoding
@@ -63,7 +85,9 @@ def read_text(path, encoding: str = "utf-8") -> str:
         line, col = _line_col(raw, e.start)
         byte = raw[e.start]
         hint = ""
-        if codecs_name.startswith("utf-8"):
+        if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+            hint = " - the file is UTF-16 encoded; re-save it as UTF-8"
+        elif codecs_name.startswith("utf-8"):
             hint = (" - the file mixes encodings or is not UTF-8 (byte 0x%02X is a single-byte "
                     "cp1252/latin-1 character); re-save it as UTF-8 or declare its encoding, e.g. "
                     "\"encoding\": \"cp1252\"" % byte)
@@ -102,14 +126,73 @@ def check_ascii(path, line_no: int, text: str):
                   line=line_no, col=j + 1)
 
 
-def read_json(path, what: str = "file"):
-    """A JSON document, read under the same policy (strict UTF-8, BOM dropped); InputError naming the
-    file, line and column of a syntax error (or a nesting too deep to be a shipid file)."""
+def _json_depth_check(path, text: str, what: str) -> None:
+    """Nesting depth within ``json_depth`` (brackets outside strings), before parsing."""
+    lim = limit("json_depth")
+    if text.count("[") + text.count("{") <= lim:
+        return
+    masked = _JSON_STRING.sub(lambda m: "_" * len(m.group()), text)
+    depth = 0
+    for i, ch in enumerate(masked):
+        if ch in "[{":
+            depth += 1
+            if depth > lim:
+                line = text.count("\n", 0, i) + 1
+                col = i - (text.rfind("\n", 0, i) + 1) + 1
+                _fail(path, f"this {what} nests JSON deeper than the limit of {lim} levels",
+                      line=line, col=col)
+        elif ch in "]}":
+            depth -= 1
+
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+
+
+def read_json(path, what: str = "file", kind: str = "json_bytes"):
+    """A JSON document, read under the same policy (strict UTF-8, BOM dropped) and the input limits
+    (``limits.FILE_LIMITS``: size, nesting depth, characters per number); InputError naming the
+    file, line and column of a syntax error.  NaN / Infinity (not JSON), numbers out of the range
+    of a double and keys given twice are errors too."""
     import json
 
-    text = read_text(path, "utf-8")
+    text = read_text(path, "utf-8", kind)
+    _json_depth_check(path, text, what)
+    nmax = limit("number_chars")
+
+    def where(s):
+        i = text.find(s)
+        if i < 0:
+            return None, None
+        return text.count("\n", 0, i) + 1, i - (text.rfind("\n", 0, i) + 1) + 1
+
+    def number(s, conv):
+        if len(s) > nmax:
+            line, col = where(s)
+            _fail(path, f"a number of {len(s)} characters ({s[:24]!r}...) in this {what}, more than "
+                  f"the limit of {nmax}", line=line, col=col)
+        v = conv(s)
+        if isinstance(v, float) and not math.isfinite(v):
+            line, col = where(s)
+            _fail(path, f"number {show(s)} in this {what} is out of the range of a double",
+                  line=line, col=col)
+        return v
+
+    def constant(s):
+        line, col = where(s)
+        _fail(path, f"{s} in this {what} is not valid JSON (write a number, or null)", line=line, col=col)
+
+    def pairs(items):
+        out = {}
+        for k, v in items:
+            if k in out:
+                line, col = where(json.dumps(k))
+                _fail(path, f"key {show(k)} appears twice in one object of this {what}", line=line, col=col)
+            out[k] = v
+        return out
+
     try:
-        return json.loads(text)
+        return json.loads(text, parse_int=lambda s: number(s, int), parse_float=lambda s: number(s, float),
+                          parse_constant=constant, object_pairs_hook=pairs)
     except json.JSONDecodeError as e:
         _fail(path, f"invalid JSON in this {what}: {e.msg}", line=e.lineno, col=e.colno)
     except RecursionError:

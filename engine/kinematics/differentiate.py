@@ -38,6 +38,7 @@ import pandas as pd
 
 from .. import columns as C
 from ..errors import InputError
+from ..io.limits import check_grid, grid_size
 from ..track import Track
 
 __all__ = [
@@ -195,7 +196,7 @@ def _grid(t: np.ndarray, h: float) -> np.ndarray:
     if h > duration / 4.0:
         raise InputError(
             f"step h = {h:g} s is larger than a quarter of the track duration ({duration:g} s)")
-    n = int(math.floor(duration / h + 1e-9)) + 1
+    n = check_grid(grid_size(duration, h), C.T, h, duration)      # bounded memory (io.limits)
     if n < MIN_SAMPLES:
         raise InputError(
             f"{C.T}: only {n} samples at step h = {h:g} s over {duration:g} s; at least "
@@ -499,6 +500,11 @@ def track_kinematics(track: Track, h, filter=FilterSpec("none"), *, kinematics=N
     for col in (C.T, C.X, C.Y, C.PSI):
         if col not in df.columns:
             raise InputError(f"track '{track.name}' has no column '{col}'")
+    t_in = df[C.T].to_numpy(float)
+    if t_in.size >= 2 and isinstance(h, (int, float)) and math.isfinite(h) and h > 0 and np.isfinite(t_in[[0, -1]]).all():
+        # any grid at step h over the track's span (Richardson or RTS output) stays within the limit
+        span = float(t_in[-1] - t_in[0])
+        check_grid(grid_size(span, h), f"track '{track.name}'", h, span)
     if kinematics is None:
         kinematics = lambda t, x, y, psi, h_: body_kinematics(t, x, y, psi, h_, filter)  # noqa: E731
     try:

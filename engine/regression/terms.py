@@ -31,6 +31,7 @@ import numpy as np
 
 from .. import columns as C
 from ..errors import InputError
+from ..io.limits import FILE_LIMITS as _LIMITS
 
 EQUATIONS = ("X", "Y", "N")
 VELOCITY_FACTORS = ("u", "|u|", "v", "|v|")
@@ -47,6 +48,18 @@ FACTOR_COLUMN = {
     "r": C.R, "|r|": C.R,
     "udot": C.UDOT, "vdot": C.VDOT, "rdot": C.RDOT,
 }
+
+#: parser limits (docs/measured_data.md#input-limits; io.limits.FILE_LIMITS 'term_factors', 'terms'):
+#: factors per name (|u|^8 at 1000 m/s is 1e24, its square 1e48: finite), characters per name
+#: (8 factors of 3 characters and the equation letter, with room), coefficients per set
+MAX_FACTORS = _LIMITS["term_factors"][0]
+MAX_NAME_CHARS = _LIMITS["term_chars"][0]
+MAX_TERMS = _LIMITS["terms"][0]
+
+
+def _short(text: str, n: int = 40) -> str:
+    return text if len(text) <= n else text[:n] + "..."
+
 
 _ALLOWED_TEXT = (
     "a coefficient name is an equation letter X, Y or N followed by factors from "
@@ -149,10 +162,13 @@ def parse_term(name: str | Term) -> Term:
     if isinstance(name, Term):
         return name
     if not isinstance(name, str):
-        raise InputError(f"coefficient name must be a string, got {name!r}")
+        raise InputError(f"coefficient name must be a string, got {_short(repr(name))}")
     name = name.strip()
     if not name:
         raise InputError(f"empty coefficient name; {_ALLOWED_TEXT}")
+    if len(name) > MAX_NAME_CHARS:
+        raise InputError(f"coefficient {_short(repr(name))} has {len(name)} characters, more than the limit of "
+                         f"{MAX_NAME_CHARS} (at most {MAX_FACTORS} factors); {_ALLOWED_TEXT}")
     eq, body = name[0], name[1:]
     if eq not in EQUATIONS:
         raise InputError(
@@ -167,6 +183,9 @@ def parse_term(name: str | Term) -> Term:
             f"coefficient {name!r}: an acceleration factor ({accs[0]}) must stand alone "
             f"(e.g. {eq}{accs[0]}); products of accelerations with other factors are not supported"
         )
+    if len(tokens) > MAX_FACTORS:
+        raise InputError(f"coefficient {name!r} has {len(tokens)} factors, more than the limit of {MAX_FACTORS} "
+                         "(a product of that order overflows floating point on real data)")
     factors = tuple(sorted(tokens, key=_ORDER.__getitem__))
     a = sum(t in VELOCITY_FACTORS for t in tokens)
     b = sum(t in RATE_FACTORS for t in tokens)
@@ -249,6 +268,9 @@ class TermSet:
     terms: tuple[Term, ...]
 
     def __post_init__(self):
+        if len(self.terms) > MAX_TERMS:
+            raise InputError(f"term set {_short(repr(self.name))}: {len(self.terms)} coefficients, more than the "
+                             f"limit of {MAX_TERMS}")
         terms = tuple(parse_term(t) for t in self.terms)
         object.__setattr__(self, "terms", terms)
         seen: dict = {}
@@ -256,7 +278,7 @@ class TermSet:
             if t.key in seen:
                 other = seen[t.key]
                 what = "appears twice" if other == t.name else f"is the same product as {other!r}"
-                raise InputError(f"term set {self.name!r}: coefficient {t.name!r} {what}")
+                raise InputError(f"term set {_short(repr(self.name))}: coefficient {t.name!r} {what}")
             seen[t.key] = t.name
 
     # construction ---------------------------------------------------------------------------------
@@ -268,7 +290,10 @@ class TermSet:
         else:
             pairs = [(n, "names") for n in names]
         if not pairs:
-            raise InputError(f"term set {name!r}: no coefficients given")
+            raise InputError(f"term set {_short(repr(name))}: no coefficients given")
+        if len(pairs) > MAX_TERMS:
+            raise InputError(f"term set {_short(repr(name))}: {len(pairs)} coefficients, more than the limit of "
+                             f"{MAX_TERMS}")
         return cls(name, tuple(parse_term(n) for n, _ in pairs))
 
     @classmethod
@@ -277,7 +302,7 @@ class TermSet:
         from ..io.text import read_text  # the one encoding policy (strict UTF-8, errors located)
 
         p = Path(path)
-        text = read_text(p, "utf-8")
+        text = read_text(p, "utf-8", kind="text_bytes")
         pairs = _names_from_text(text, str(p))
         if not pairs:
             raise InputError(f"coefficient list file {str(p)!r}: no coefficient names found")

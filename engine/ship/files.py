@@ -3,6 +3,7 @@ a `Ship`; every problem names the file, section and field."""
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
@@ -127,14 +128,55 @@ def preset_toml(name: str) -> str:
     return res.read_text(encoding="utf-8")
 
 
+_BASE_CHAIN = threading.local()       # ship files being read: a 'base' that refers back is an error
+_MAX_BASE_DEPTH = 8
+
+
+def _check_toml_limits(doc, where: str) -> None:
+    """Input limits on a parsed ship file (io.limits.FILE_LIMITS): nesting depth and digits per
+    integer (Python's int -> float conversion of a longer one overflows)."""
+    from ..io.limits import limit
+
+    nmax, dmax = limit("number_chars"), limit("json_depth")
+    stack = [(doc, 1)]
+    while stack:
+        o, depth = stack.pop()
+        if depth > dmax:
+            raise InputError(f"{where}: nests tables or arrays deeper than the limit of {dmax} levels")
+        if isinstance(o, dict):
+            stack.extend((v, depth + 1) for v in o.values())
+        elif isinstance(o, list):
+            stack.extend((v, depth + 1) for v in o)
+        elif isinstance(o, int) and not isinstance(o, bool) and abs(o) >= 10 ** nmax:
+            raise InputError(f"{where}: an integer of more than {nmax} digits; numbers must be at most "
+                             f"{nmax} characters")
+
+
 def load_ship(name_or_path: str) -> Ship:
-    """Load a preset by name (engine/ship/presets/NAME.toml) or a TOML file by path."""
+    """Load a preset by name (engine/ship/presets/NAME.toml) or a TOML file by path (a regular file
+    of at most 1 MB, io.limits.FILE_LIMITS['toml_bytes'])."""
+    chain = getattr(_BASE_CHAIN, "files", None)
+    if chain is None:
+        chain = _BASE_CHAIN.files = []
+    key = str(Path(name_or_path).resolve()) if str(name_or_path).endswith(".toml") else str(name_or_path)
+    if key in chain or len(chain) >= _MAX_BASE_DEPTH:
+        raise InputError(f"{name_or_path}: ship files refer to each other through 'base' in a loop "
+                         f"({' -> '.join(Path(c).name for c in chain + [key])})" if key in chain else
+                         f"{name_or_path}: more than {_MAX_BASE_DEPTH} ship files chained through 'base'")
+    chain.append(key)
+    try:
+        return _load_ship(name_or_path)
+    finally:
+        chain.pop()
+
+
+def _load_ship(name_or_path: str) -> Ship:
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.exists():
         from ..io.text import read_text  # the one encoding policy (strict UTF-8, errors located)
 
         where = str(path.name)
-        text = read_text(path, "utf-8")
+        text = read_text(path, "utf-8", kind="toml_bytes")
     else:
         res = _presets() / f"{name_or_path}.toml"
         if "/" in str(name_or_path) or not res.is_file():
@@ -145,6 +187,13 @@ def load_ship(name_or_path: str) -> Ship:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where}: not valid TOML: {exc}") from None
+    except ValueError as exc:          # e.g. an integer of more than 4300 digits
+        what = ("an integer of more than 4300 digits (numbers must be at most 64 characters)"
+                if "digits" in str(exc) else " ".join(str(exc).split())[:120])
+        raise InputError(f"{where}: not valid TOML: {what}") from None
+    except RecursionError:
+        raise InputError(f"{where}: nests arrays or tables too deeply to be a ship file") from None
+    _check_toml_limits(doc, where)
     source = str(path.resolve()) if path.suffix == ".toml" and path.exists() else f"preset:{name_or_path}"
     return replace(ship_from_dict(doc, where=where), source=source)
 
