@@ -20,10 +20,12 @@ Targets (issue): median <= 150 ms, p95 <= 300 ms; page usable <= 6 s.
 from __future__ import annotations
 
 import argparse
+import os
 import socket
 import statistics
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -139,6 +141,50 @@ def main():
         lat_fit = session.latencies_fit[f0:]
         errors = [e for e in (session.result.errors if session.result else ())]
 
+        # hand tuning: slider values of a few coefficients (no refit, a new prediction each)
+        c = session.controls
+        from dataclasses import fields
+
+        from shipid.dashboard.pipeline import Settings
+        d0 = default_settings(tracks, ship)                      # back to the default fit (the changes end broken)
+        session.set(**{f.name: getattr(d0, f.name) for f in fields(Settings)})
+        session.wait_idle(30)
+        c.manoeuvre.value = "Turning circle 35° port"
+        session.wait_idle(30)
+        n1 = len(session.latencies)
+        for name in ("Nur", "Yur", "Nuv"):
+            if name in c.scale_sliders:
+                for k in (1.1, 1.2, 1.3, 0.9, 1.0):
+                    c.scale_sliders[name].value = k
+                    assert session.wait_idle(30)
+        lat_tune = session.latencies[n1:]
+
+        # while a refinement runs in the background: changes that do not refine (manoeuvre, tuning)
+        from shipid.engine.refine import refine
+
+        def slowed(fit, trs, shp, settings, data, progress):      # the real refinement, long enough
+            def p(f, t):
+                progress(f, t)
+                time.sleep(0.4)
+            return refine(fit, trs, shp, settings=replace(settings, max_iter=400), data=data, progress=p)
+        session.refine_fn = slowed
+        job = session.start_refine()
+        lat_bg, n2 = [], len(session.latencies)
+        mans = ["Zig-zag 10°/10° port", "Zig-zag 20°/20° port", "Turning circle 35° starboard",
+                "Zig-zag 10°/10° starboard", "Turning circle 35° port"]
+        for i, lab in enumerate(mans * 2):
+            if not job.active:
+                break
+            if i % 2:
+                c.scale_sliders["Nur"].value = 1.0 + 0.05 * (i + 1)
+            else:
+                c.manoeuvre.value = lab
+            assert session.wait_idle(30)
+        bg_active = job is not None and job.active
+        lat_bg = session.latencies[n2:]
+        session.cancel_refine()
+        session.wait_refine(30)
+
         rt = []
         if page is not None:
             page.get_by_role("tab", name="SVD").click()
@@ -159,11 +205,18 @@ def main():
           f"debounce {dash.debounce * 1000:.0f} ms included")
     print(f"  coefficients + singular values sent : {stats(lat_fit)}")
     print(f"  all figures + plan view sent        : {stats(lat_all)}")
+    if lat_tune:
+        print(f"  hand tuning (slider -> prediction)  : {stats(lat_tune)}  (n = {len(lat_tune)})")
+    if lat_bg:
+        print(f"  while a refinement runs (manoeuvre / slider): {stats(lat_bg)}  (n = {len(lat_bg)}"
+              f"{'' if bg_active else ', the refinement ended early'})")
+    print(f"  machine: {os.cpu_count()} CPUs, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if rt:
         print(f"  browser round trip (click -> plot)  : {stats(rt)}  (n = {len(rt)})")
     if usable is not None:
         print(f"  page usable in headless Chromium    : {usable:.2f} s (navigation -> first fit's table on screen)")
-    ok = np.median(lat_all) <= 0.150 and np.percentile(lat_all, 95) <= 0.300 and (usable is None or usable <= 6.0)
+    every = [x for x in (lat_all, lat_tune, lat_bg) if len(x)]
+    ok = all(np.median(x) <= 0.150 and np.percentile(x, 95) <= 0.300 for x in every) and (usable is None or usable <= 6.0)
     print(f"  targets (median <= 150 ms, p95 <= 300 ms, usable <= 6 s): {'met' if ok else 'NOT met'}")
     names = [k for k, _ in stages[0]] if stages else []
     if names:

@@ -108,6 +108,7 @@ class Dashboard:
         self._tasks = ThreadPoolExecutor(max_workers=4, thread_name_prefix="shipid-tasks")
         self._upload_slots = threading.Semaphore(1)   # uploads read one at a time (child process)
         self._upload_budget = Budget(2 * self.limits.max_upload_bytes)   # bytes being received, all sessions
+        self._refine_slots = threading.Semaphore(1)   # refinements run one at a time (they load the CPUs)
         self.tmp = Path(tempfile.mkdtemp(prefix="shipid-dashboard-"))
         self._remove_tmp = functools.partial(shutil.rmtree, self.tmp, True)
         atexit.register(self._remove_tmp)
@@ -132,7 +133,8 @@ class Dashboard:
     def new_session(self, gui, scene, client=None) -> Session:
         return Session(gui, scene, self.ship, self.tracks, client=client, references=self.references,
                        debounce=self.debounce, limits=self.limits, executor=self._tasks,
-                       upload_slots=self._upload_slots, upload_budget=self._upload_budget, tmp_root=self.tmp)
+                       upload_slots=self._upload_slots, upload_budget=self._upload_budget, tmp_root=self.tmp,
+                       refine_slots=self._refine_slots)
 
     def _on_connect(self, client) -> None:
         with self._lock:

@@ -15,6 +15,7 @@ from viser._gui_handles import UploadedFile
 from shipid.engine.errors import InputError
 from shipid.engine.options import option_of
 from shipid.engine.regression import FitSettings, reference_primed
+from shipid.engine.refine.settings import RefineSettings
 from shipid.engine.regression.terms import display_name, parse_term, preset, preset_names, si_unit
 
 from .figures import pretty_unit
@@ -28,6 +29,17 @@ FILTERS = OPT["filter"].examples
 TRUNCATIONS = {"relative threshold": "threshold", "rank": "rank"}
 TIME_MAX = 10_000_000      # s: the longest time axis the plan-view slider offers (~116 days)
 EQ_NAMES = {"X": "X — surge force", "Y": "Y — sway force", "N": "N — yaw moment"}
+ROPT = {name: option_of(RefineSettings, name) for name in ("max_iter", "weight", "segment", "factors", "asymmetry",
+                                                            "check")}
+_RDEF = RefineSettings()
+FACTOR_LABELS = {"rudder_force": "refine rudder force factor", "flow_straightening": "refine flow-straightening factor",
+                 "wake": "refine wake factor"}
+
+
+def track_label(name: str) -> str:
+    """A track's checkbox label: its name with a zero-width space after every '_' and '-', the
+    only places where a long name may wrap."""
+    return name.replace("_", "_\u200b").replace("-", "-\u200b")
 
 
 class _Quiet(threading.local):
@@ -67,16 +79,56 @@ class Controls:
         self.busy = gui.add_progress_bar(100.0, animated=True, visible=False, color="orange")
 
         with gui.add_folder("Plan view", expand_by_default=True):
-            gui.add_html(
-                "<div style='font-size:11px;padding:0 10px 4px 10px'>"
-                "<span style='color:#1d3557;font-weight:700'>━━</span> reference &nbsp; "
-                "<span style='color:#e8590c;font-weight:700'>╍╍</span> prediction (fitted set)</div>")
+            self.legend = gui.add_html(self.legend_html(True))
+            # track names break only at '_' / '-' (never mid-word); see _track_label
+            gui.add_html("<style>p.mantine-Text-root:has(> label), p.mantine-Text-root > label"
+                         "{overflow-wrap:normal !important;word-break:normal !important}</style>")
             self.time = gui.add_slider("Time (s)", min=0.0, max=1000.0, step=1.0, initial_value=0.0,
                                        hint="moves the ship markers along both tracks")
             self.interval = gui.add_slider("Contours (s)", min=10.0, max=300.0, step=10.0,
                                            initial_value=float(session.view["interval"]),
                                            hint="a ship contour every N seconds along both tracks")
             self.fit_view = gui.add_button("Fit view to tracks")
+            self.view3d = gui.add_checkbox("3D view (allow tilting)", False,
+                                           hint="off: the plan view stays top-down, north up; a drag pans "
+                                                "(right button / two fingers) and the wheel zooms, a tilt "
+                                                "springs back. On: free orbit; switching off returns to the plan")
+        self._bind(self.view3d, lambda e: self.s.set_3d(bool(self.view3d.value)))
+        with gui.add_folder("Baseline", expand_by_default=True):
+            self.baseline_md = gui.add_markdown("No baseline pinned.")
+            self.pin = gui.add_button("Pin as baseline", hint="keep the current fit; the next fits are compared with "
+                                                               "it (results tab 'Baseline', violet track in the plan)")
+            self.unpin = gui.add_button("Clear baseline", visible=False)
+        with gui.add_folder("Refinement (output error)", expand_by_default=True):
+            self.refine_md = gui.add_markdown("The SVD fit. **Refine** minimises the simulation error of the fitted "
+                                              "set on the selected tracks (multiple shooting, in the background).")
+            self.refine_btn = gui.add_button("Refine (output error)", color="teal",
+                                             hint="output-error refinement of the current fit on the tracks merged into "
+                                                  "it (engine.refine); runs in the background, the GUI stays usable")
+            self.refine_bar = gui.add_progress_bar(0.0, visible=False, color="teal")
+            self.refine_cancel = gui.add_button("Cancel refinement", color="red", visible=False)
+            with gui.add_folder("Refinement settings", expand_by_default=False):
+                self.r_iter = gui.add_number("Refine iterations", int(_RDEF.max_iter), min=1, max=1000, step=1,
+                                             hint=ROPT["max_iter"].help)
+                self.r_weight = gui.add_number("Refine weight μ", float(_RDEF.weight), min=0.0, max=1.0, step=1e-6,
+                                               hint=ROPT["weight"].help)
+                self.r_segment = gui.add_number("Segment (s, 0 = 7 L/U)", 0.0, min=0.0, max=100000.0, step=1.0,
+                                                hint=ROPT["segment"].help)
+                from shipid.engine.factors import FACTORS
+                self.r_factors = {f: gui.add_checkbox(FACTOR_LABELS.get(f, f), f in _RDEF.factors, hint=FACTORS[f])
+                                  for f in FACTORS}
+                self.r_asym = gui.add_checkbox("add Yuu, Nuu (asymmetry)", bool(_RDEF.asymmetry),
+                                               hint=ROPT["asymmetry"].help)
+                self.r_check = gui.add_checkbox("reject if a standard manoeuvre diverges", bool(_RDEF.check),
+                                                hint=ROPT["check"].help)
+        for h in (self.r_iter, self.r_weight, self.r_segment, self.r_asym, self.r_check, *self.r_factors.values()):
+            self._bind(h, lambda e: None)        # checked values only; read when a refinement starts
+        self._bind(self.refine_btn, lambda e: self.s.submit("refine", self.s.start_refine, what="starting the refinement"),
+                   click=True)
+        self._bind(self.refine_cancel, lambda e: self.s.cancel_refine(), click=True)
+        self._bind(self.pin, lambda e: self.s.submit("baseline", self.s.pin_baseline, what="pinning the baseline"),
+                   click=True)
+        self._bind(self.unpin, lambda e: self.s.clear_baseline(), click=True)
         self._bind(self.time, lambda e: self.s.set_time(float(self.time.value)))
         self._bind(self.interval, lambda e: self.s.set_interval(float(self.interval.value)))
         self._bind(self.fit_view, lambda e: self.s.fit_camera(), click=True)
@@ -98,7 +150,14 @@ class Controls:
                 "CSV rudder +", ("starboard", "port"), initial_value="starboard",
                 hint="sign convention of an uploaded shipid CSV without sidecar: positive rudder turns to "
                      "starboard (shipid, MMG) or to port (converted on loading). SIMMAN .dat files are detected.")
-            self.upload = gui.add_upload_button("Upload track (CSV or SIMMAN .dat)", mime_type=".csv,.dat,text/csv",
+            self.upload_scale = gui.add_number(
+                "CSV scale 1:", float(ship.scale), min=1.0, max=1000.0, step=0.001,
+                hint="model scale of an uploaded shipid CSV without sidecar (1 = full scale; default the ship's). "
+                     "A sidecar (upload <name>.meta.json first) or a SIMMAN file says its own; a track at another "
+                     "scale than the ship is Froude-scaled to it")
+            self._bind(self.upload_scale, lambda e: None)
+            self.upload = gui.add_upload_button("Upload track (CSV or SIMMAN .dat)",
+                                                mime_type=".csv,.dat,.json,text/csv,application/json",
                                                 hint="shipid CSV: t_s, x_m, y_m, psi_deg, delta_deg, n_rps (docs/conventions.md); "  # noqa: E501
                                                      "or an HSVA / MARIN SIMMAN 2008 file")
             self._bind(self.upload, self._on_upload)
@@ -114,11 +173,17 @@ class Controls:
 
         # ---- model
         with self.tab_model:
-            self.preset = gui.add_dropdown("Preset", preset_names(), initial_value=st.preset,
+            # explicit orders: viser's default order is a server-wide counter, which would put these
+            # below the coefficient folders once a few sessions have been opened
+            self.preset = gui.add_dropdown("Preset", preset_names(), initial_value=st.preset, order=1.0,
                                            hint="lar35: thesis low-aspect-ratio set (35); taylor3: 3rd-order Taylor; linear")
             self._bind(self.preset, self._on_preset)
-            self.xg = gui.add_checkbox("x_G terms", st.xg, hint=OPT["xg"].help)
+            self.xg = gui.add_checkbox("x_G terms", st.xg, hint=OPT["xg"].help, order=2.0)
             self._bind(self.xg, lambda e: self.s.set(xg=bool(self.xg.value)))
+            self.tune_md = gui.add_markdown("Tune by hand: the slider under each coefficient scales its fitted value "
+                                            "(×0.5 … ×2); the prediction follows.", order=3.0)
+            self.reset_all = gui.add_button("Reset all hand tuning", visible=False, order=4.0)
+            self._bind(self.reset_all, lambda e: self.s.reset_scales(), click=True)
         self._build_coefficients(st.preset, st.terms)
 
         # ---- numerics
@@ -175,6 +240,28 @@ class Controls:
             self._bind(button, functools.partial(self._on_export, kind), click=True)
 
     # ---------------------------------------------------------------- helpers
+    @staticmethod
+    def legend_html(pred: bool, base: str = "", outside: bool = False) -> str:
+        """The plan view's legend above the time slider: only what is drawn."""
+        items = ["<span style='color:#1d3557;font-weight:700'>━━</span> reference"]
+        if pred:
+            items.append("<span style='color:#e8590c;font-weight:700'>━━</span> prediction (fitted set)")
+        if base:
+            items.append(f"<span style='color:#7048e8;font-weight:700'>━━</span> baseline: {base}")
+        if outside:
+            items.append("<span style='color:#d6336c;font-weight:700'>━━</span> outside the fitted envelope")
+        return "<div style='font-size:11px;padding:0 10px 4px 10px'>" + " &nbsp; ".join(items) + "</div>"
+
+    def show_baseline(self, baseline) -> None:
+        self.baseline_md.content = (f"Baseline **{baseline.label}** (pinned {baseline.when}); compared in the "
+                                    "'Baseline' tab." if baseline is not None else "No baseline pinned.")
+        self.unpin.visible = baseline is not None
+
+    def set_legend(self, pred: bool, base: str = "", outside: bool = False) -> None:
+        html = self.legend_html(pred, base, outside)
+        if self.legend.content != html:
+            self.legend.content = html
+
     def _bind(self, handle, fn, click: bool = False):
         """Register a callback behind the server-side checks (`guard.bind`): programmatic updates
         are ignored, a value outside the widget's type/bounds/options is replaced by the last good
@@ -206,7 +293,7 @@ class Controls:
         d = tr.data
         dur = float(d["t_s"].iloc[-1] - d["t_s"].iloc[0])
         hint = f"{tr.meta.manoeuvre or 'track'} · {len(d)} rows · {dur:.0f} s · {tr.meta.source[:80]}"
-        box = self.gui.add_checkbox(name, name in self.s.settings.tracks, hint=hint)
+        box = self.gui.add_checkbox(track_label(name), name in self.s.settings.tracks, hint=f"{name} · {hint}")
         self._bind(box, lambda e: self._on_tracks())
         self.track_boxes[name] = box
 
@@ -217,15 +304,16 @@ class Controls:
     def _on_upload(self, event):
         f = self.upload.value
         sign = self.upload_sign.value
+        scale = float(self.upload_scale.value)
         try:                     # the handle would keep the file's bytes for the whole session
             self.upload._impl.value = UploadedFile("", b"")
         except Exception:                                          # noqa: BLE001 - best effort
             pass
-        self.s.submit(f"upload:{id(f)}", lambda: self._read_upload(f, sign), dedupe=False,
+        self.s.submit(f"upload:{id(f)}", lambda: self._read_upload(f, sign, scale), dedupe=False,
                       what=f"the upload of {f.name}")
 
-    def _read_upload(self, f, sign: str):
-        name = self.s.add_upload(f.name, f.content, rudder_sign=sign)
+    def _read_upload(self, f, sign: str, scale: float | None = None):
+        name = self.s.add_upload(f.name, f.content, rudder_sign=sign, scale=scale)
         if name is not None and not self.s.closed:
             with self.tracks_folder:
                 self._add_track_box(name)
@@ -240,13 +328,14 @@ class Controls:
     def _build_coefficients(self, preset_name: str, enabled):
         for f in self.eq_folders.values():
             f.remove()
-        self.eq_folders, self.coef_boxes = {}, {}
+        self.eq_folders, self.coef_boxes, self.scale_sliders, self.scale_resets = {}, {}, {}, {}
+        scales = dict(self.s.settings.scales)
         ts = preset(preset_name)
         ref = reference_primed(self.s.ship, ts.names) if self.s.ship.hull is not None else {}
         with self.tab_model:
             for i, eq in enumerate(EQS):
                 terms = ts.by_equation(eq)
-                folder = self.gui.add_folder(f"{EQ_NAMES[eq]} ({len(terms)})", order=100 + i)
+                folder = self.gui.add_folder(f"{EQ_NAMES[eq]} ({len(terms)})", order=10.0 + i)
                 self.eq_folders[eq] = folder
                 with folder:
                     grp = self.gui.add_button_group(f"{eq} terms", ("all", "none"))
@@ -258,9 +347,77 @@ class Controls:
                                                     hint=f"{display_name(t.name, 'unicode')} [{pretty_unit(si_unit(t.name))}]{extra}")  # noqa: E501
                         self._bind(box, lambda e: self._on_terms())
                         self.coef_boxes[t.name] = box
+                        k = float(scales.get(t.name, 1.0))
+                        sl = self.gui.add_slider(f"{t.name} ×", min=0.5, max=2.0, step=0.01, initial_value=k,
+                                                 disabled=t.name not in enabled,
+                                                 hint=f"hand tuning: {t.name} = factor × its fitted value")
+                        self._bind(sl, functools.partial(self._on_scale, t.name))
+                        self.scale_sliders[t.name] = sl
+                        rb = self.gui.add_button(f"reset {t.name}", visible=k != 1.0, color="gray")
+                        self._bind(rb, functools.partial(self._on_reset_scale, t.name), click=True)
+                        self.scale_resets[t.name] = rb
 
     def _on_terms(self):
-        self.s.set(terms=tuple(n for n, b in self.coef_boxes.items() if b.value))
+        on = tuple(n for n, b in self.coef_boxes.items() if b.value)
+        for n, sl in self.scale_sliders.items():
+            sl.disabled = n not in on
+        self.s.set(terms=on)
+
+    def _on_scale(self, name, event=None):
+        k = float(self.scale_sliders[name].value)
+        self.s.set_scale(name, k)
+        self.scale_resets[name].visible = k != 1.0
+        self.reset_all.visible = bool(self.s.settings.scales)
+
+    def _on_reset_scale(self, name, event=None):
+        self.s.reset_scales([name])
+
+    def show_scales(self, scales: dict) -> None:
+        """The sliders at the given factors (1 where absent), quietly."""
+        with self.quiet:
+            for n, sl in self.scale_sliders.items():
+                k = float(scales.get(n, 1.0))
+                if float(sl.value) != k:
+                    sl.value = k
+                self.scale_resets[n].visible = k != 1.0
+        self.reset_all.visible = bool(scales)
+
+    # ---- refinement
+    def refine_options(self) -> RefineSettings:
+        seg = float(self.r_segment.value)
+        return RefineSettings(max_iter=int(self.r_iter.value), weight=float(self.r_weight.value),
+                              segment=seg if seg > 0 else None,
+                              factors=tuple(f for f, b in self.r_factors.items() if b.value),
+                              asymmetry=bool(self.r_asym.value), check=bool(self.r_check.value)).validated()
+
+    def show_refine(self, session) -> None:
+        """Button, progress bar and status of the refinement (any thread)."""
+        job, rs = session.refine_job, session.refined
+        active = job is not None and job.active
+        self.refine_btn.disabled = active
+        self.refine_cancel.visible = active
+        self.refine_bar.visible = active
+        if active:
+            pct = 100.0 * job.fraction
+            self.refine_bar.value = min(max(pct, 0.0), 100.0)
+            self.refine_bar.animated = job.state == "waiting"
+            text = (f"⏳ **Refining** — {job.text} ({pct:.0f} %)" if job.state == "running" else f"⏳ {job.text}")
+            if job.cancel_event.is_set():
+                text = "⏳ cancelling…"
+        elif rs is not None and rs.result.accepted:
+            res = rs.result
+            text = (f"✔ **Refined set in use** (output error, {res.evaluations} evaluations, {res.seconds:.1f} s; "
+                    f"objective {res.cost_before:.3g} → {res.cost_after:.3g}). Results tab 'Refinement': "
+                    "before/after per track. A change of the fit settings returns to the SVD fit.")
+        elif rs is not None:
+            text = f"⚠ Refinement **{rs.result.status}**: {rs.result.reason}. The SVD set is kept."
+        elif job is not None and job.state in ("cancelled", "failed"):
+            text = f"Refinement {job.state}: {job.text}. The SVD fit is shown."
+        else:
+            text = ("The SVD fit. **Refine** minimises the simulation error of the fitted set on the selected "
+                    "tracks (multiple shooting, in the background).")
+        if self.refine_md.content != text:
+            self.refine_md.content = text
 
     def _on_all_none(self, eq, event):
         val = (event.target.value if event is not None else "all") == "all"
@@ -281,8 +438,11 @@ class Controls:
     def _on_preset(self, event):
         name = self.preset.value
         names = preset(name).names
+        if self.s.settings.scales:
+            self.s.reset_scales()
         self._build_coefficients(name, names)
-        self.s.set(preset=name, terms=names)
+        self.reset_all.visible = False
+        self.s.set(preset=name, terms=names, scales=())
 
     # ---- numerics
     def _on_h(self, event):

@@ -125,6 +125,7 @@ _TABLE_CSS = (
     ".sid-t .u{color:#777;font-size:10.5px}"
     ".sid-ok{color:#2b8a3e}.sid-mid{color:#e67700}.sid-bad{color:#c92a2a;font-weight:600}"
     ".sid-note{font-size:11px;color:#555;margin:4px 0 8px 0}"
+    ".sid-nc{color:#868e96}"
     ".sid-banner{background:#fff4e6;border-left:4px solid #e8590c;padding:6px 8px;margin:4px 0 8px 0;font-size:12px}"
     ".sid-err{background:#fff5f5;border-left:4px solid #c92a2a;padding:6px 8px;margin:4px 0 8px 0;font-size:12px}"
     "</style>")
@@ -171,13 +172,19 @@ def coefficient_rows(result, ship) -> list[dict]:
 
 
 def coefficient_table_html(result, ship) -> str:
+    """The coefficient table.  Where every coefficient of the set has an MMG counterpart the Error
+    column compares them one by one; otherwise the first-order equivalents are shown for
+    orientation and the Error column is marked "not comparable" (the comparison is at force
+    level, `reference_forces_html`)."""
     if result is None:
         return _TABLE_CSS + "<div class='sid-err'>No fit: see the notification for the reason.</div>"
+    from .pipeline import comparable_one_to_one
     rows = coefficient_rows(result, ship)
     has_ref = any(r["ref"] is not None for r in rows)
+    one_to_one = has_ref and comparable_one_to_one(result.names, ship)
     head = ["Coefficient", "Value (SI)", "Unit", "Primed ′", "Std. error (SI)"]
     if has_ref:
-        head += ["Reference ′", "Error"]
+        head += ["Reference ′", "Error" if one_to_one else "Error: <span class='sid-nc'>not comparable</span>"]
     out = [_TABLE_CSS, "<table class='sid-t'><thead><tr>", *[f"<th>{h}</th>" for h in head], "</tr></thead><tbody>"]
     eq_now = None
     for r in rows:
@@ -195,16 +202,45 @@ def coefficient_table_html(result, ship) -> str:
         if has_ref:
             if r["ref"] is None:
                 cells += ["–", "–"]
+            elif not one_to_one:
+                cells += [f"<span class='sid-nc'>{_fmt(r['ref'])}</span>", "<span class='sid-nc'>n/c</span>"]
             else:
                 pct = r["err_pct"]
                 cells += [_fmt(r["ref"]), "–" if pct is None else f"<span class='{_err_class(pct)}'>{pct:+.1f} %</span>"]
         out.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
     out.append("</tbody></table>")
-    note = ("Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed). "
-            "Reference: first-order equivalents of the ship file's MMG hull model (engine.identify.mmg_equivalent); "
-            "‘–’ where the MMG model has no counterpart.") if has_ref else \
-        "Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed)."
+    if one_to_one:
+        note = ("Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed). Reference: the ship "
+                "file's MMG derivatives (engine.identify.mmg_equivalent); every coefficient of this set has one.")
+    elif has_ref:
+        note = ("Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed). This set does not map "
+                "1:1 onto the ship file's MMG derivatives (it has terms the MMG model lacks, which share the "
+                "force with the matching ones), so its coefficients are <b>not comparable</b> one by one: the "
+                "grey reference values are first-order equivalents for orientation; the comparison is at force "
+                "level below.")
+    else:
+        note = "Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed)."
     out.append(f"<div class='sid-note'>{note}</div>")
+    return "".join(out)
+
+
+def reference_forces_html(ref_forces) -> str:
+    """RMS difference of the fitted hull force from the MMG reference hull force over the fitted
+    data, per equation (`pipeline.reference_force_difference`)."""
+    if not ref_forces:
+        return ""
+    out = [_TABLE_CSS, "<table class='sid-t' style='margin-top:4px'><thead><tr><th>Hull force vs MMG reference "
+           "(fitted data)</th><th>RMS difference</th><th>RMS reference</th><th>Difference</th></tr></thead><tbody>"]
+    for eq, diff, ref in ref_forces:
+        unit = "N m" if eq == "N" else "N"
+        pct = 100.0 * diff / ref if ref > 0 else None
+        cell = "–" if pct is None else f"<span class='{_err_class(pct)}'>{pct:.2f} %</span>"
+        out.append(f"<tr><td>{EQ_TITLES[eq]}</td><td>{_fmt(diff, 3)} <span class='u'>{unit}</span></td>"
+                   f"<td>{_fmt(ref, 3)} <span class='u'>{unit}</span></td><td>{cell}</td></tr>")
+    out.append("</tbody></table><div class='sid-note'>Hull force: the sum of the fitted contributions; "
+               "reference: the ship file's MMG hull force with the added-mass terms the regression keeps on "
+               "the hull side (X_H − m_x u̇ + m_y v r, Y_H − m_y v̇ − m_x u r, N_H − J_z ṙ), on the same rows. "
+               "Difference relative to the reference's RMS.</div>")
     return "".join(out)
 
 
@@ -227,19 +263,82 @@ def diagnostics_html(result) -> str:
     return "".join(out)
 
 
+_SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
+def _sci(x: float) -> str:
+    """1.2·10⁻³"""
+    if not (x > 0 and math.isfinite(x)):
+        return "0"
+    e = math.floor(math.log10(x))
+    m = x / 10 ** e
+    return f"{m:.2g}·10{str(e).translate(_SUP)}" if e else f"{m:.2g}"
+
+
+def direction_words(d) -> str:
+    """One weak direction in words, its combination written once."""
+    comb = ""
+    for k, (n, w) in enumerate(d.weights[:5]):
+        sign = ("−" if w < 0 else "") if k == 0 else (" − " if w < 0 else " + ")
+        coef = "" if abs(abs(w) - 1) < 5e-4 else f"{abs(w):.3g} "
+        comb += f"{sign}{coef}{display_name(n, 'unicode')}′"
+    if len(d.weights) > 5:
+        comb += " …"
+    names = [display_name(n, "unicode") + "′" for n, _ in d.weights]
+    if len(d.weights) == 1:
+        what = f"{names[0]} on its own"
+    elif len(d.weights) == 2:
+        what = f"{names[0]} and {names[1]} together: the data barely separate them along {comb}"
+    else:
+        what = f"the combination {comb}"
+    if d.discarded:
+        how = ("⚠ discarded by the chosen rank — the fit sets it to zero" if d.by_rank else
+               "⚠ below the threshold — the fit sets it to zero")
+    elif d.rel < 1e-2:
+        how = "weakly determined"
+    else:
+        how = "determined"
+    return f"{how}: {what}"
+
+
+def weak_directions_markdown(result, weak=()) -> str:
+    """The weakest directions of every equation, always (smallest scaled singular values, at
+    least WEAK_K per equation and every one the fit discarded), flagged where below the threshold."""
+    if result is None:
+        return ""
+    from .pipeline import WEAK_K
+    lines = [f"**Weakest directions** — per equation the {WEAK_K} smallest singular values σᵢ/σ_max of the "
+             "column-scaled regression matrix, and what the data leave undetermined there"]
+    by_eq = {}
+    for d in weak:
+        by_eq.setdefault(d.equation, []).append(d)
+    for e in result.equations:
+        ds = sorted(by_eq.get(e.equation, ()), key=lambda d: d.rel)
+        if not ds:
+            continue
+        for d in ds:
+            lines.append(f"- **{d.equation}** σ{str(d.index).translate(_SUB)}/σ_max = {_sci(d.rel)}"
+                         f" — {direction_words(d)}")
+    if not weak:
+        for e in result.equations:           # (the weakest directions could not be computed)
+            for u in e.unresolved:
+                lines.append(f"- **{e.equation}** (σ = {u.singular_value:.2e}): {u.words}")
+    n_flag = sum(1 for d in weak if d.discarded)
+    lines.append("" if n_flag else "\nNone is below the threshold: every equation has full rank with the current "
+             "threshold / rank.")
+    return "\n".join(lines)
+
+
 def unresolved_markdown(result) -> str:
+    """The directions the fit discarded (engine words), each combination once."""
     if result is None:
         return ""
     lines = ["**Unresolved directions** — coefficient combinations the selected data cannot determine"]
-    any_ = False
     for e in result.equations:
         for u in e.unresolved:
-            any_ = True
-            lines.append(f"- **{e.equation}** (σ = {u.singular_value:.2e}): {u.words}  \n"
-                         f"  `{u.combination}`")
-    if not any_:
-        lines.append("- none: every equation has full rank with the current threshold / rank. "
-                     "Raise the threshold or lower the rank to see which combinations are weakest.")
+            lines.append(f"- **{e.equation}** (σ = {u.singular_value:.2e}): {u.words}")
+    if len(lines) == 1:
+        lines.append("- none with the current threshold / rank")
     return "\n".join(lines)
 
 
@@ -258,7 +357,7 @@ _IMO_NAMES = {"advance": "Advance ≤ 4.5 L", "tactical_diameter": "Tactical dia
 
 
 def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, prediction=None,
-                   errors: tuple = ()) -> str:
+                   errors: tuple = (), labels: tuple = ("Reference", "Prediction")) -> str:
     out = [_TABLE_CSS]
     for stage, msg in errors:
         out.append(f"<div class='sid-err'><b>{html.escape(stage)}:</b> {html.escape(msg)}</div>")
@@ -281,8 +380,8 @@ def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, predicti
         rows.append(("Distance to 10° heading change", "L", mr.get("initial_turning_distance_L"),
                      mp.get("initial_turning_distance_L")))
     if rows:
-        out.append("<table class='sid-t'><thead><tr><th>Figure</th><th>Unit</th><th>Reference</th>"
-                   "<th>Prediction</th><th>Difference</th></tr></thead><tbody>")
+        out.append(f"<table class='sid-t'><thead><tr><th>Figure</th><th>Unit</th><th>{labels[0]}</th>"
+                   f"<th>{labels[1]}</th><th>Difference</th></tr></thead><tbody>")
         for lbl, unit, a, b in rows:
             d = "–"
             if a is not None and b is not None and a != 0:
@@ -295,7 +394,7 @@ def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, predicti
     keys = [k for k in _IMO_NAMES if k in imo_r or k in imo_p]
     if keys:
         out.append("<table class='sid-t' style='margin-top:6px'><thead><tr><th>IMO MSC.137(76)</th><th>Limit</th>"
-                   "<th>Reference</th><th>Prediction</th></tr></thead><tbody>")
+                   f"<th>{labels[0]}</th><th>{labels[1]}</th></tr></thead><tbody>")
         for k in keys:
             a, b = imo_r.get(k) or {}, imo_p.get(k) or {}
             lim = a.get("limit", b.get("limit"))
@@ -314,6 +413,57 @@ def imo_table_html(metrics_ref: dict | None, metrics_pred: dict | None, predicti
         notes = (mr.get("notes") or []) + (mp.get("notes") or [])
         msg = "; ".join(dict.fromkeys(notes)) or "no rudder manoeuvre"
         out.append(f"<div class='sid-note'>No IMO figures for this manoeuvre ({html.escape(msg)}).</div>")
+    return "".join(out)
+
+
+# ---------------------------------------------------------------------------------- baseline
+
+def baseline_html(baseline, fit, metrics_cur, metrics_base, ship) -> str:
+    """Baseline vs current, side by side: coefficients (difference), singular values, IMO figures."""
+    if baseline is None:
+        return (_TABLE_CSS + "<div class='sid-note'>No baseline. <b>Pin as baseline</b> (left panel, "
+                "<i>Baseline</i>) keeps the current fit; the next fits are compared with it here and its "
+                "prediction is drawn in the plan view (violet).</div>")
+    out = [_TABLE_CSS, f"<div class='sid-note'><b>Baseline {html.escape(baseline.label)}</b>, pinned at "
+           f"{html.escape(baseline.when)}; tracks {html.escape(', '.join(baseline.settings.tracks))}.</div>"]
+    if fit is None:
+        out.append("<div class='sid-err'>No current fit to compare.</div>")
+        return "".join(out)
+    b, c = dict(baseline.fit.coefficients), dict(fit.coefficients)
+    names = list(dict.fromkeys([n for n, _ in baseline.fit.coefficients] + [n for n, _ in fit.coefficients]))
+    out.append("<table class='sid-t'><thead><tr><th>Coefficient</th><th>Baseline (SI)</th><th>Current (SI)</th>"
+               "<th>Difference</th></tr></thead><tbody>")
+    n_changed = 0
+    for n in names:
+        vb, vc = b.get(n), c.get(n)
+        if vb is not None and vc is not None:
+            if vb == vc:
+                d = "<span class='sid-ok'>same</span>"
+            else:
+                n_changed += 1
+                pct = (vc - vb) / abs(vb) * 100 if vb else float("inf")
+                d = f"<span class='{_err_class(pct)}'>{pct:+.2f} %</span>" if math.isfinite(pct) else "new ≠ 0"
+        else:
+            n_changed += 1
+            d = "<span class='sid-mid'>" + ("off now" if vc is None else "new") + "</span>"
+        out.append(f"<tr><td>{display_name(n, 'html')}</td><td>{'off' if vb is None else _fmt(vb)}</td>"
+                   f"<td>{'off' if vc is None else _fmt(vc)}</td><td>{d}</td></tr>")
+    out.append("</tbody></table>")
+    out.append(f"<div class='sid-note'>{n_changed} of {len(names)} coefficients differ.</div>")
+    out.append("<table class='sid-t'><thead><tr><th>Equation</th><th>Rank (baseline → current)</th>"
+               "<th>κ baseline</th><th>κ current</th><th>σ_min/σ_max baseline</th><th>σ_min/σ_max current"
+               "</th></tr></thead><tbody>")
+    for eb in baseline.fit.equations:
+        ec = fit.equation(eb.equation)
+
+        def rel(e):
+            return _fmt(e.singular_values[-1] / e.singular_values[0], 3) if e.singular_values else "–"
+        out.append(f"<tr><td><b style='color:{EQ_COLORS[eb.equation]}'>{eb.equation}</b></td>"
+                   f"<td>{eb.rank}/{len(eb.names)} → {ec.rank}/{len(ec.names)}</td>"
+                   f"<td>{_fmt(eb.condition_number, 3)}</td><td>{_fmt(ec.condition_number, 3)}</td>"
+                   f"<td>{rel(eb)}</td><td>{rel(ec)}</td></tr>")
+    out.append("</tbody></table><div style='height:6px'></div>")
+    out.append(imo_table_html(metrics_base, metrics_cur, labels=("Baseline", "Current")))
     return "".join(out)
 
 
@@ -409,6 +559,55 @@ def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None 
     return _fig(traces, lay)
 
 
+def contribution_ranking(parts: dict | None, eq: str) -> list[tuple[str, float]]:
+    """[(coefficient, RMS of its contribution c_i·φ_i), ...] of one equation, largest first."""
+    if not parts or eq not in parts:
+        return []
+    df = parts[eq]
+    coef = [c for c in df.columns if c not in (C.T, "hull_total", "known", "rigid_body")]
+    rms = [(c, float(np.sqrt(np.mean(np.square(df[c].to_numpy(float)))))) for c in coef]
+    return sorted(rms, key=lambda cr: -cr[1])
+
+
+def forces_summary_figure(parts: dict | None, label: str = "", top: int | None = None) -> go.Figure:
+    """Per equation, each coefficient's RMS contribution on the chosen kinematics as a sorted
+    bar chart (largest on top; the `top` largest only if given), with the hull total's RMS for scale."""
+    traces, lay = [], {}
+    doms = ((0.0, 0.28), (0.36, 0.64), (0.72, 1.0))
+    annotations = []
+    for i, eq in enumerate(EQS_ORDER):
+        ranking = contribution_ranking(parts, eq)
+        if top:
+            ranking = ranking[:top]
+        k = "" if i == 0 else str(i + 1)
+        if ranking:
+            total = float(np.sqrt(np.mean(np.square(parts[eq]["hull_total"].to_numpy(float)))))
+            sc, unit = _si_scale(max(v for _, v in ranking) or 1e-30, eq == "N")
+            names = [display_name(c, "html") for c, _ in ranking][::-1]
+            vals = [v / sc for _, v in ranking][::-1]
+            pct = [100 * v / total if total > 0 else 0.0 for _, v in ranking][::-1]
+            traces.append(dict(type="bar", orientation="h", x=vals, y=names, name=eq, uid=f"rms{eq}",
+                               marker=dict(color=EQ_COLORS[eq]), xaxis=f"x{k}", yaxis=f"y{k}", showlegend=False,
+                               customdata=pct,
+                               hovertemplate=f"%{{y}}: %{{x:.4g}} {unit} (%{{customdata:.0f}} % of the hull total's RMS)"
+                                             "<extra></extra>"))
+            lay[f"xaxis{k}"] = dict(domain=list(doms[i]), anchor=f"y{k}", title=dict(text=f"RMS {eq} ({unit})"),
+                                    zeroline=False, rangemode="tozero")
+            annotations.append(dict(text=f"{EQ_TITLES[eq]} · hull total RMS {total / sc:.3g} {unit}", xref="paper",
+                                    yref="paper", x=doms[i][0], y=1.0, yanchor="bottom", xanchor="left",
+                                    showarrow=False, font=dict(size=10, color="#444")))
+        else:
+            lay[f"xaxis{k}"] = dict(domain=list(doms[i]), anchor=f"y{k}")
+        lay[f"yaxis{k}"] = dict(anchor=f"x{k}", automargin=True, tickfont=dict(size=10), type="category")
+    title = "RMS contribution per coefficient" + (f" — {label}" if label else "")
+    layout = _base_layout(title, hovermode="closest", bargap=0.25, annotations=annotations,
+                          margin=dict(l=50, r=10, t=48, b=40), **lay)
+    return _fig(traces, layout)
+
+
+EQS_ORDER = ("X", "Y", "N")
+
+
 # ---------------------------------------------------------------------------------- plan (report)
 
 def plan_figure(ref_df, pred_df, contours_ref=None, contours_pred=None, ref_name="reference",
@@ -433,3 +632,77 @@ def plan_figure(ref_df, pred_df, contours_ref=None, contours_pred=None, ref_name
                        xaxis=dict(title=dict(text="y, east (m)"), zeroline=False),
                        yaxis=dict(title=dict(text="x, north (m)"), scaleanchor="x", scaleratio=1, zeroline=False))
     return _fig(traces, lay)
+
+
+# ---------------------------------------------------------------------------------- refinement, hand tuning
+
+def set_banner_html(fit, refined=None) -> str:
+    """What the coefficient table shows: the SVD fit, the refined set (output error) and/or a
+    hand-tuned one; '' for a plain SVD fit."""
+    if fit is None:
+        return ""
+    prov = dict(fit.provenance)
+    parts = []
+    if "refine" in prov:
+        info = dict(prov["refine"])
+        parts.append(f"<b>Refined set</b> (output error, {html.escape(str(info.get('status', 'accepted')))}): objective "
+                     f"{_fmt(info.get('objective_before'), 3)} → {_fmt(info.get('objective_after'), 3)}"
+                     + ("; factors " + ", ".join(f"{html.escape(n)} {v:.4g}" for n, v in fit.factors)
+                        if fit.factors else ""))
+    elif refined is not None:
+        parts.append(f"<b>SVD set</b> — refinement {html.escape(refined.result.status)}: "
+                     f"{html.escape(refined.result.reason)}")
+    if "hand_tuned" in prov:
+        ch = dict(prov["hand_tuned"]).get("changes", ())
+        parts.append("<b>Hand-tuned</b>: " + ", ".join(
+            f"{display_name(c['coefficient'], 'html')} ×{c['factor']:.2f}" for c in ch))
+    if not parts:
+        return ""
+    return _TABLE_CSS + "<div class='sid-banner'>" + "<br>".join(parts) + "</div>"
+
+
+def refinement_html(refined, job=None) -> str:
+    """The Refinement tab: status and reason, the multiple-shooting RMS per track and signal before
+    and after, the factors and the largest coefficient changes."""
+    from shipid.engine.refine.settings import SIGNALS
+    if refined is None:
+        msg = "No refinement of the current fit yet: <b>Refine (output error)</b> in the control panel."
+        if job is not None and job.active:
+            msg = f"Refinement running: {html.escape(job.text)} ({100 * job.fraction:.0f} %)."
+        elif job is not None and job.state in ("cancelled", "failed"):
+            msg = f"Last refinement {job.state}: {html.escape(job.text)}. The SVD fit is shown."
+        return _TABLE_CSS + f"<div class='sid-note'>{msg}</div>"
+    res = refined.result
+    cls = "sid-banner" if res.accepted else "sid-err"
+    head = (f"<div class='{cls}'><b>Refinement {html.escape(res.status)}</b>"
+            + (f": {html.escape(res.reason)}" if res.reason else "")
+            + f"<br>objective {_fmt(res.cost_before, 4)} → {_fmt(res.cost_after, 4)}, {res.evaluations} evaluations, "
+            f"{res.seconds:.1f} s · " + ("the refined set is used for predictions and tables"
+                                          if res.accepted else "the SVD set is kept") + "</div>")
+    cols = "".join(f"<th>{s} ({html.escape(u)})<br>before</th><th>after</th>" for s, u in SIGNALS)
+    rows = []
+    for te in res.tracks:
+        cells = []
+        for s, _ in SIGNALS:
+            b, a = te.before[s], te.after[s]
+            cl = "sid-ok" if a < b * 0.999 else "sid-bad" if a > b * 1.001 else ""
+            cells.append(f"<td>{_fmt(b, 3)}</td><td class='{cl}'>{_fmt(a, 3)}</td>")
+        div = ""
+        if te.diverged_before or te.diverged_after:
+            div = f" <span class='u'>diverged segments {len(te.diverged_before)} → {len(te.diverged_after)}</span>"
+        rows.append(f"<tr><td>{html.escape(te.track)}{div}</td>" + "".join(cells) + "</tr>")
+    table = ("<div class='sid-note'>Multiple-shooting RMS error per track (before = SVD set, after = refined)</div>"
+             f"<table class='sid-t sid-refine'><thead><tr><th>Track</th>{cols}</tr></thead><tbody>"
+             + "".join(rows) + "</tbody></table>")
+    ch = sorted(res.changes, key=lambda c: -abs(c[2] - c[1]) / max(abs(c[1]), 1e-12))
+    ch_rows = "".join(f"<tr><td>{display_name(n, 'html') if n[0] in 'XYN' else html.escape(n)}</td><td>{_fmt(a)}</td>"
+                      f"<td>{_fmt(b)}</td><td>{(b - a) / abs(a) * 100 if a else 0:+.1f} %</td></tr>"
+                      for n, a, b in ch[:12])
+    changes = ("<div class='sid-note'>Largest changes (SI; factors dimensionless)</div><table class='sid-t'><thead><tr>"
+               "<th>Parameter</th><th>SVD</th><th>refined</th><th>change</th></tr></thead><tbody>"
+               f"{ch_rows}</tbody></table>")
+    checks = ""
+    if res.checks:
+        checks = "<div class='sid-note'>Standard manoeuvres with the refined set: " + "; ".join(
+            f"{html.escape(c[0])} {'<b>diverges</b>' if c[1] else 'ok'}" for c in res.checks) + "</div>"
+    return _TABLE_CSS + head + table + changes + checks

@@ -174,12 +174,49 @@ class Notifier:
         self._window: list = []
         self._lock = threading.Lock()
         self.count: dict = {}             # control label -> rejected values (tests, logs)
+        self._pending: dict = {}          # control label -> Timer of a deferred (typing) notice
 
-    def reject(self, handle, reason: str) -> None:
+    TYPING_PAUSE = 1.5                    # s: a typed out-of-range number is reported only if it stays
+
+    def reject(self, handle, reason: str, defer: bool = False) -> None:
+        """Count a rejected value and notify (rate-limited).  ``defer``: a number being typed (``0``
+        on the way to ``0.5``) is reported only if no other value of the control follows within
+        `TYPING_PAUSE` -- the typist paused or left the field with it."""
         label = str(getattr(handle, "label", None) or "control")
+        if defer:
+            with self._lock:
+                self.count[label] = self.count.get(label, 0) + 1
+                old = self._pending.pop(label, None)
+                timer = threading.Timer(self.TYPING_PAUSE, self._deferred, (handle, label, reason))
+                timer.daemon = True
+                self._pending[label] = timer
+            if old is not None:
+                old.cancel()
+            timer.start()
+            return
+        self._notify(handle, label, reason)
+
+    def settled(self, handle) -> None:
+        """A valid value of the control arrived: drop its pending (typing) notice."""
+        label = str(getattr(handle, "label", None) or "control")
+        with self._lock:
+            old = self._pending.pop(label, None)
+        if old is not None:
+            old.cancel()
+
+    def _deferred(self, handle, label: str, reason: str) -> None:
+        with self._lock:
+            if self._pending.get(label) is None:
+                return
+            self._pending.pop(label, None)
+        if not getattr(self.s, "closed", False):
+            self._notify(handle, label, reason, count=False)
+
+    def _notify(self, handle, label: str, reason: str, count: bool = True) -> None:
         now = time.monotonic()
         with self._lock:
-            self.count[label] = self.count.get(label, 0) + 1
+            if count:
+                self.count[label] = self.count.get(label, 0) + 1
             if now - self._last.get(label, -1e9) < self.limits.notify_every:
                 return
             self._window = [t for t in self._window if now - t < 10.0]
@@ -293,10 +330,13 @@ class ClientGuard:
                 raise Rejected(f"only its value can be changed, got {_short(keys)}")
             value = check_value(handle, updates["value"], self.limits)
         except Rejected as r:
-            if not _typing(handle, updates):
+            typing = _typing(handle, updates)
+            if not typing:
                 self._restore(handle)
-            self.s.rejections.reject(handle, str(r))
+            self.s.rejections.reject(handle, str(r), defer=typing)
             return
+        if handle is not None:
+            self.s.rejections.settled(handle)
         await self._orig[M.GuiUpdateMessage](client_id, M.GuiUpdateMessage(uuid, {"value": value}))
 
     def _restore(self, handle) -> None:

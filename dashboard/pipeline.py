@@ -22,7 +22,7 @@ from shipid.engine.kinematics import track_kinematics
 from shipid.engine.metrics import track_metrics
 from shipid.engine.regression import FitSettings, default_h, fit, regression_data
 from shipid.engine.regression.decompose import decompose
-from shipid.engine.regression.terms import TermSet, preset
+from shipid.engine.regression.terms import TermSet, parse_term, preset
 from shipid.engine.ship import Ship
 from shipid.engine.sim import Acceleration, FittedModel, TurningCircle, ZigZag, replay_schedule, simulate
 from shipid.engine.track import Track
@@ -65,6 +65,7 @@ class Settings:
     ridge: float | None = _FIT.ridge  # None: auto (chosen for measured tracks, 0 for clean ones)
     manoeuvre: str = "std:turning_35_starboard"   # 'std:<key>' or 'track:<name>'
     forces_on: str = ""                # a selected track name or PREDICTION ('' = automatic)
+    scales: tuple = ()                 # ((name, factor), ...) hand tuning of the fitted values (not the fit)
 
     def rcond_for(self, eq: str) -> float:
         return 10.0 ** float(dict(self.log_rcond).get(eq, math.log10(_FIT.rcond)))
@@ -103,6 +104,11 @@ class Results:
     metrics_pred: dict | None = None
     forces: dict | None = None         # {'X'|'Y'|'N': DataFrame} from engine.decompose
     forces_label: str = ""
+    weak: tuple = ()                   # Direction: the weakest directions of every equation
+    excursions: tuple = ()             # engine.envelope.Excursion of the prediction outside the fit's envelope
+    reference_forces: tuple = ()       # ((eq, rms difference, rms reference), ...) when not comparable 1:1
+    svd_fit: object = None             # the SVD fit of the settings (`fit` may be refined and/or hand-tuned)
+    refine: object = None              # refinement.RefinedSet applied to this fit, or None
     errors: tuple = ()                 # (stage, message) of the steps that failed
     notes: tuple = ()
     timings: tuple = ()                # ((stage, seconds), ...)
@@ -165,10 +171,13 @@ class Pipeline:
         self._kin = _LRU(16)
         self._metrics = _LRU(16)
         self._forces = _LRU(8)
+        self._weak = _LRU(8)
+        self._sets = _LRU(16)
 
     def clear(self) -> None:
         """Drop every memoised result of this session (the shared reference runs stay)."""
-        for c in (self._data, self._fits, self._pred, self._kin, self._metrics, self._forces):
+        for c in (self._data, self._fits, self._pred, self._kin, self._metrics, self._forces, self._weak,
+                  self._sets):
             c.clear()
 
     # -- stages ------------------------------------------------------------------------------
@@ -262,9 +271,25 @@ class Pipeline:
         return decompose(coeffs, rows, self.ship, xg=s.xg), f"fitted data of track '{target}'"
 
     # -- all ---------------------------------------------------------------------------------
-    def run(self, s: Settings, tracks: dict, on_fit=None) -> Results:
+    def current_set(self, s: Settings, fit_key: tuple, result, refined=None):
+        """(key, set, refined applied or None): the SVD fit `result`, replaced by the refined set
+        of `refined` (a refinement.RefinedSet) when that refined this very fit, then hand-tuned by
+        ``s.scales`` (memoised, so an unchanged set stays the same object)."""
+        from .refinement import tune_fit
+        applied = refined if refined is not None and refined.svd is result else None
+        key, cur = fit_key, result
+        if applied is not None:
+            key, cur = (fit_key, "refined", applied.serial), applied.result.fit
+        scales = tuple((n, k) for n, k in s.scales if n in dict(cur.coefficients) and k != 1.0)
+        if scales:
+            base, key = cur, (key, "tuned", scales)
+            cur = self._sets.get(key, lambda: (base, tune_fit(base, scales, self.ship)))[1]
+        return key, cur, applied
+
+    def run(self, s: Settings, tracks: dict, on_fit=None, refined=None) -> Results:
         """All stages; ``on_fit(partial Results)`` is called as soon as the fit is known, so the
-        caller can show the coefficients and singular values before the (slower) prediction."""
+        caller can show the coefficients and singular values before the (slower) prediction.
+        refined: the session's refinement.RefinedSet (used when it refined this fit)."""
         timings, errors, notes = [], [], []
         out = dict(settings=s)
         t0 = time.perf_counter()
@@ -276,15 +301,16 @@ class Pipeline:
             t0 = t1
 
         sel = [tracks[n] for n in s.tracks if n in tracks]
-        result = data = None
+        result = data = svd = None
         try:
             if not sel:
                 raise InputError("no track selected: tick at least one track to merge into the fit")
             data_key, data = self.regression(sel, s)
             lap("regression data")
-            fit_key, result = self.fit(sel, s, data_key, data)
+            fit_key, svd = self.fit(sel, s, data_key, data)
+            fit_key, result, applied = self.current_set(s, fit_key, svd, refined)
             lap("fit")
-            out.update(fit=result, data=data,
+            out.update(fit=result, data=data, svd_fit=svd, refine=applied,
                        thresholds=tuple((e.equation, e.threshold) for e in result.equations))
             if s.truncation == "threshold" and s.solver == "svd":
                 out["thresholds"] = tuple((e.equation, s.rcond_for(e.equation) * e.singular_values[0])
@@ -317,6 +343,22 @@ class Pipeline:
                 lap("forces")
             except InputError as e:
                 errors.append(("forces", str(e)))
+            try:
+                names = tuple(dict.fromkeys(preset(s.preset).names + tuple(s.terms)))
+                _, gram = self._weak.get(("gram", id(data), names, s.xg), lambda: (data, gram_matrices(
+                    data, self.ship, TermSet.from_names(list(names), name=s.preset), svd.settings)))
+                out["weak"] = weak_directions(svd, gram)
+                names = tuple(dict.fromkeys(names + tuple(result.names)))    # + terms a refinement added
+                if self.ship.hull is not None and not comparable_one_to_one(result.names, self.ship):
+                    _, regs, ref = self._weak.get(("mmg", id(data), names),
+                                                  lambda: (data, *_reference_rows(data, names, self.ship)))
+                    out["reference_forces"] = reference_force_difference(result, None, self.ship, ref=ref,
+                                                                         regressors=regs)
+                lap("weak directions")
+            except InputError as e:
+                errors.append(("weak directions", str(e)))
+            if pred is not None:
+                out["excursions"] = prediction_excursions(result, pred, self.ship)
         return Results(**out, errors=tuple(errors), notes=tuple(notes), timings=tuple(timings))
 
 
@@ -325,3 +367,150 @@ def _metrics(track: Track, ship: Ship) -> dict | None:
         return track_metrics(track, ship.L, ship.approach_speed)
     except (InputError, ValueError, IndexError, ZeroDivisionError) as e:   # short or diverged runs
         return {"manoeuvre": "none", "notes": [f"figures not available: {e}"]}
+
+
+# ---------------------------------------------------------------------------------- weakest directions
+
+WEAK_K = 3      # weakest directions shown per equation, whatever the threshold
+
+
+@dataclass(frozen=True)
+class Direction:
+    """One right singular vector of an equation's column-scaled regression matrix (data rows)."""
+    equation: str
+    index: int               # 1-based index of its singular value (descending order)
+    n: int                   # number of singular values of the equation
+    rel: float               # sigma_i / sigma_max
+    weights: tuple           # ((name, weight), ...) in primed coefficients, largest |weight| = 1, |w| >= 0.05
+    discarded: bool          # below the fit's threshold / beyond its rank: set to zero by the fit
+    by_rank: bool            # discarded by a chosen rank (not by the threshold)
+
+
+def gram_matrices(data: pd.DataFrame, ship: Ship, terms: TermSet, settings: FitSettings) -> dict:
+    """{eq: (names, Gram matrix (A_w^T A_w) of the weighted regressors, primed factors)} for every
+    term of `terms` (engine `equation_systems`, the systems the fit solves).  A subset's column-
+    scaled spectrum follows from a sub-matrix, so this is computed once per data and preset and
+    every coefficient toggle or truncation change costs a few microseconds."""
+    import numpy as np
+
+    from shipid.engine.regression.fit import equation_systems
+
+    lean = data.copy(deep=False)
+    lean.attrs = {}                       # (pandas deep-copies attrs on every column access)
+    out = {}
+    for sy in equation_systems(lean, ship, terms, settings, {}):
+        A = sy.A * sy.sw[:, None]
+        out[sy.eq] = (sy.names, A.T @ A, np.asarray(sy.primed, float))
+    return out
+
+
+def weak_directions(result, gram: dict, k: int = WEAK_K) -> tuple:
+    """The k weakest directions of every equation (smallest singular values of the column-scaled
+    regression matrix; at least all the fit discarded), flagged by the fit's rank.  `gram`:
+    `gram_matrices` of a term set holding the fitted ones."""
+    import numpy as np
+
+    out = []
+    for e in result.equations:
+        if not e.names or e.equation not in gram:
+            continue
+        all_names, G, pf_all = gram[e.equation]
+        pos = {n: j for j, n in enumerate(all_names)}
+        if any(n not in pos for n in e.names):
+            raise InputError(f"equation {e.equation}: a coefficient outside the preset")
+        idx = [pos[n] for n in e.names]
+        Gs = G[np.ix_(idx, idx)]
+        norms = np.sqrt(np.maximum(np.diag(Gs), 0.0))
+        scale = np.where(norms > 0, norms, 1.0)
+        # eigen-decomposition of the scaled Gram matrix: the squared singular values and the right
+        # singular vectors (relative accuracy ~1e-8 of sigma_max, enough to show and rank them)
+        lam, V = np.linalg.eigh(Gs / np.outer(scale, scale))
+        s = np.sqrt(np.maximum(lam[::-1], 0.0))
+        vt = V[:, ::-1].T
+        pf = pf_all[idx]
+        if not s.size or s[0] <= 0:
+            continue
+        n = len(s)
+        rank = int(e.rank)
+        by_rank = result.settings.rank_for(e.equation) is not None
+        for i in range(max(0, n - max(k, n - rank)), n):
+            d = vt[i] / scale * pf
+            if not np.any(d):
+                continue
+            d = d / d[np.argmax(np.abs(d))]          # largest weight +1: one sign convention
+            order = np.argsort(-np.abs(d))
+            w = tuple((e.names[j], float(d[j])) for j in order if abs(d[j]) >= 0.05)
+            out.append(Direction(e.equation, i + 1, n, float(s[i] / s[0]), w, i >= rank, by_rank and i >= rank))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------------- reference, envelope
+
+def comparable_one_to_one(names, ship: Ship) -> bool:
+    """Every coefficient of the set has a counterpart among the ship file's MMG derivatives
+    (engine `reference_primed`): then the coefficients can be compared one by one."""
+    if ship.hull is None:
+        return False
+    from shipid.engine.regression import reference_primed
+    ref = reference_primed(ship, names)
+    return bool(ref) and all(v is not None for v in ref.values())
+
+
+def reference_hull_forces(data: pd.DataFrame, ship: Ship) -> dict:
+    """The hull side of the regression equations as the ship file's MMG model gives it, on the
+    fitted data: X_H - m_x udot + m_y v r, Y_H - m_y vdot - m_x u r, N_H - J_z rdot (the added-mass
+    terms the regression keeps on the hull side, docs/identification.md)."""
+    import numpy as np
+
+    from shipid.engine.sim import MMGModel
+    u, v, r = (data[c].to_numpy(float) for c in (C.U, C.V, C.R))
+    ud, vd, rd = (data[c].to_numpy(float) for c in (C.UDOT, C.VDOT, C.RDOT))
+    X, Y, N = (np.asarray(a, float) for a in MMGModel(ship).hull(u, v, r))
+    mx, my, Jz = ship.mass.m_x, ship.mass.m_y, ship.mass.J_z
+    return {"X": X - mx * ud + my * v * r, "Y": Y - my * vd - mx * u * r, "N": N - Jz * rd}
+
+
+def _reference_rows(data: pd.DataFrame, names, ship: Ship) -> tuple[dict, dict]:
+    """({name: regressor} and `reference_hull_forces`) on at most 1500 evenly spaced fitted rows."""
+    from shipid.engine.regression.terms import regressor
+    rows = _decimate(data, 1500)
+    cols = {c: rows[c].to_numpy() for c in rows.columns if c != "track"}
+    return {n: regressor(n, cols) for n in names}, reference_hull_forces(rows, ship)
+
+
+def reference_force_difference(result, data: pd.DataFrame | None, ship: Ship, ref: dict | None = None,
+                               regressors: dict | None = None) -> tuple:
+    """((eq, RMS of fitted minus reference hull force, RMS of the reference hull force), ...) over
+    the fitted data, when the set does not map 1:1 onto the MMG derivatives; () otherwise.  The
+    fitted hull force is the sum of every coefficient's contribution c_i·φ_i (engine
+    `decompose`'s hull total), from `regressors` {name: φ_i} on the rows of `ref` if given."""
+    import numpy as np
+
+    if ship.hull is None or comparable_one_to_one(result.names, ship):
+        return ()
+    if regressors is None or ref is None or any(n not in regressors for n, _ in result.coefficients):
+        rows = _decimate(data, 1500)
+        regressors, ref = _reference_rows(rows, [n for n, _ in result.coefficients], ship)
+    totals = {eq: 0.0 for eq in EQS}
+    for name, val in result.coefficients:
+        totals[parse_term(name).equation] = totals[parse_term(name).equation] + float(val) * regressors[name]
+    out = []
+    for eq in EQS:
+        fitted = np.asarray(totals[eq], float) * np.ones_like(ref[eq])
+        out.append((eq, float(np.sqrt(np.mean((fitted - ref[eq]) ** 2))), float(np.sqrt(np.mean(ref[eq] ** 2)))))
+    return tuple(out)
+
+
+def prediction_excursions(result, prediction, ship: Ship) -> tuple:
+    """Segments of the prediction outside the state envelope of the fit's data (engine
+    `envelope.excursions`; the envelope is in the fit's provenance)."""
+    from shipid.engine.envelope import excursions
+    env = dict(result.provenance).get("envelope")
+    if not env or prediction is None:
+        return ()
+    env = dict(env) if not isinstance(env, dict) else env
+    env = {k: tuple(v) for k, v in env.items()}
+    try:
+        return tuple(excursions(prediction.track, ship, env))
+    except (ValueError, KeyError, IndexError):
+        return ()

@@ -72,8 +72,33 @@ def settings_rows(session) -> list[tuple[str, str]]:
             ("Predicted manoeuvre", r.reference_label or s.manoeuvre),
             ("Simulation step", f"{preview_dt(session.ship):g} s (RK4)")]
     if r.fit is not None:
+        prov = dict(r.fit.provenance)
+        if "refine" in prov:
+            info = dict(prov["refine"])
+            rows.append(("Refinement", f"output error, {info.get('status', 'accepted')}: objective "
+                         f"{info.get('objective_before', float('nan')):.4g} -> {info.get('objective_after', float('nan')):.4g}"
+                         + (", factors " + ", ".join(f"{n} {v:.4g}" for n, v in r.fit.factors) if r.fit.factors else "")))
+        elif r.refine is not None:
+            rows.append(("Refinement", f"{r.refine.result.status}: {r.refine.result.reason} (SVD set kept)"))
+        if "hand_tuned" in prov:
+            rows.append(("Hand-tuned", "; ".join(f"{c['coefficient']} x{c['factor']:.2f} ({c['fitted']:.4g} -> "
+                                                f"{c['tuned']:.4g})" for c in dict(prov["hand_tuned"])["changes"])))
         rows.append(("Provenance", "; ".join(f"{k} = {v}" for k, v in r.fit.provenance if k not in ("ship",))))
     return rows
+
+
+def _baseline(session, r) -> str:
+    bp = session.baseline_prediction(r)
+    m_base = session.pipeline.metrics(bp.track) if bp is not None else None
+    return F.baseline_html(session.baseline, r.fit, r.metrics_pred, m_base, session.ship)
+
+
+def top_n(session) -> int | None:
+    """The 'largest N only' choice of the Forces tab (honoured in the report too)."""
+    try:
+        return 8 if session.panel.top.value else None
+    except AttributeError:
+        return None
 
 
 def build_report(session) -> str:
@@ -91,8 +116,10 @@ def build_report(session) -> str:
             ("Singular values", F.singular_values_figure(r.fit, dict(r.thresholds)), 0.6),
             ("Time series", F.time_series_figure(ref_df, pred_df, r.reference_label or "reference",
                                                  "prediction (fitted set)"), 1.0)]
+    top = top_n(session)
+    figs.append(("Forces summary", F.forces_summary_figure(r.forces, r.forces_label, top=top), 0.55))
     for eq in EQS:
-        figs.append((f"Forces {eq}", F.forces_figure(r.forces, eq, r.forces_label), 0.5))
+        figs.append((f"Forces {eq}", F.forces_figure(r.forces, eq, r.forces_label, top=top), 0.5))
     divs = []
     for i, (name, fig, aspect) in enumerate(figs):
         fig.update_layout(height=int(1000 * aspect) if name != "Time series" else 900, width=None)
@@ -111,12 +138,17 @@ def build_report(session) -> str:
         f"<div class='meta'>generated {when} by the shipid dashboard · L = {L:g} m, B = {B:g} m, "
         f"d = {ship.particulars.d:g} m, U = {ship.approach_speed:.4g} m/s, scale 1:{ship.scale:g}</div>",
         "<h2>Settings</h2>", f"<table class='kv'>{kv}</table>", notes,
-        "<h2>Coefficients</h2>", F.coefficient_table_html(r.fit, ship),
-        "<h2>SVD diagnostics</h2>", F.diagnostics_html(r.fit), divs[1], _md_to_html(F.unresolved_markdown(r.fit)),
+        "<h2>Coefficients" + (" — hand-tuned set" if "hand_tuned" in dict(r.fit.provenance) else "")
+        + (" (refined)" if "refine" in dict(r.fit.provenance) else "") + "</h2>",
+        F.set_banner_html(r.fit, r.refine), F.coefficient_table_html(r.fit, ship),
+        *(["<h2>Refinement</h2>", F.refinement_html(r.refine)] if r.refine is not None else []), F.reference_forces_html(r.reference_forces),
+        "<h2>SVD diagnostics</h2>", F.diagnostics_html(r.fit), divs[1], _md_to_html(F.weak_directions_markdown(r.fit, r.weak)),
+        *(["<h2>Baseline vs current</h2>", _baseline(session, r)] if session.baseline is not None else []),
         f"<h2>Prediction: {html.escape(r.reference_label)}</h2>",
         F.imo_table_html(r.metrics_ref, r.metrics_pred, r.prediction, tuple(e for e in r.errors if e[0] != "forces")),
         f"<div class='fig'>{divs[0]}</div>", f"<div class='fig'>{divs[2]}</div>",
-        f"<h2>Force decomposition ({html.escape(r.forces_label)})</h2>",
+        f"<h2>Force decomposition ({html.escape(r.forces_label)})"
+        + (f" — the {top} largest contributions per equation" if top else "") + "</h2>",
         *[f"<div class='fig'>{d}</div>" for d in divs[3:]],
         "</body></html>"]
     return "\n".join(parts)

@@ -18,7 +18,9 @@ class ResultsPanel:
         self._keys: dict = {}          # output name -> inputs it was built from
         self.panel = gui.add_panel()
         with self.panel.add_tab("Coefficients"):
+            self.set_html = gui.add_html("")
             self.coef_html = gui.add_html(F.coefficient_table_html(None, session.ship))
+            self.refcmp_html = gui.add_html("")
         with self.panel.add_tab("SVD"):
             self.sv_plot = gui.add_plotly(F.singular_values_figure(None), aspect=0.72)
             self.diag_html = gui.add_html("")
@@ -26,12 +28,17 @@ class ResultsPanel:
         with self.panel.add_tab("Manoeuvre"):
             self.imo_html = gui.add_html("")
             self.ts_plot = gui.add_plotly(F.time_series_figure(None, None), aspect=1.35)
+        with self.panel.add_tab("Refinement"):
+            self.refine_html = gui.add_html(F.refinement_html(None))
+        with self.panel.add_tab("Baseline"):
+            self.base_html = gui.add_html(F.baseline_html(None, None, None, None, session.ship))
         with self.panel.add_tab("Forces"):
             self.forces_on = gui.add_dropdown("Forces on", ("(automatic)",), initial_value="(automatic)",
                                               hint="kinematics the contributions c_i·φ_i are evaluated on: the fitted "
                                                    "data of a selected track, or the predicted manoeuvre")
             self.top = gui.add_checkbox("8 largest only", False, hint="show only the 8 largest contributions (RMS)")
             self.forces_md = gui.add_markdown("")
+            self.f_summary = gui.add_plotly(F.forces_summary_figure(None), aspect=0.75)
             self.f_plot = {eq: gui.add_plotly(F.forces_figure(None, eq), aspect=0.62) for eq in EQS}
         quiet = session.controls.quiet
         bind(self.forces_on, lambda e: self._on_forces_on(), session, quiet)
@@ -48,7 +55,6 @@ class ResultsPanel:
 
     def dock(self):
         self.panel.dock_right()
-        self.panel.set_width(640)
 
     def _changed(self, name: str, *inputs) -> bool:
         """True (and remember the inputs) unless every input is the same object / equal scalar tuple."""
@@ -75,14 +81,23 @@ class ResultsPanel:
         if self._changed("coefficients", fit):
             self._send("coefficients", self.coef_html, F.coefficient_table_html(fit, ship))
             sent.append("coefficients")
+        if self._changed("set_banner", fit, r.refine):
+            self._send("set_banner", self.set_html, F.set_banner_html(fit, r.refine))
+            sent.append("set_banner")
         thr = r.thresholds
         if self._changed("singular_values", fit, thr):
             self._send("singular_values", self.sv_plot, F.singular_values_figure(fit, dict(thr)))
             self._send("diagnostics", self.diag_html, F.diagnostics_html(fit))
-            self._send("unresolved", self.unres_md, F.unresolved_markdown(fit))
-            sent += ["singular_values", "diagnostics", "unresolved"]
+            sent += ["singular_values", "diagnostics"]
+        self.show_refinement(r.refine)
         if part == "fit":
             return sent
+        if self._changed("unresolved", fit, r.weak):
+            self._send("unresolved", self.unres_md, F.weak_directions_markdown(fit, r.weak))
+            sent.append("unresolved")
+        if self._changed("reference_forces", r.reference_forces):
+            self._send("reference_forces", self.refcmp_html, F.reference_forces_html(r.reference_forces))
+            sent.append("reference_forces")
         errors = tuple(e for e in r.errors if e[0] != "forces")
         if self._changed("imo", r.metrics_ref, r.metrics_pred, r.prediction, errors):
             self._send("imo", self.imo_html, F.imo_table_html(r.metrics_ref, r.metrics_pred, r.prediction, errors))
@@ -94,8 +109,15 @@ class ResultsPanel:
                        F.time_series_figure(ref_df, pred_df, ref_name=r.reference_label or "reference",
                                             pred_name="prediction (fitted set)"))
             sent.append("time_series")
+        base = self.s.baseline
+        base_pred = self.s.baseline_prediction(r) if base is not None else None
+        if self._changed("baseline", base, fit, base_pred, r.metrics_pred):
+            m_base = self.s.pipeline.metrics(base_pred.track) if base_pred is not None else None
+            self._send("baseline", self.base_html, F.baseline_html(base, fit, r.metrics_pred, m_base, ship))
+            sent.append("baseline")
         top = 8 if self.top.value else None
         if self._changed("forces", r.forces, top):
+            self._send("forces_summary", self.f_summary, F.forces_summary_figure(r.forces, r.forces_label, top=top))
             for eq in EQS:
                 self._send(f"forces_{eq}", self.f_plot[eq], F.forces_figure(r.forces, eq, r.forces_label, top=top))
             msg = [e[1] for e in r.errors if e[0] == "forces"]
@@ -105,6 +127,13 @@ class ResultsPanel:
             sent.append("forces")
         self._sync_forces_options(r)
         return sent
+
+    def show_refinement(self, refined=None) -> None:
+        """The Refinement tab (also called by the session while a refinement runs)."""
+        job = self.s.refine_job
+        state = (job.state, round(job.fraction, 2)) if job is not None else None
+        if self._changed("refinement", refined, state):
+            self._send("refinement", self.refine_html, F.refinement_html(refined, job))
 
     def _sync_forces_options(self, r):
         opts = ("(automatic)",) + tuple(r.settings.tracks) + ("predicted manoeuvre",)

@@ -20,6 +20,11 @@ FOV = math.radians(22.0)
 Z_GRID, Z_CONTOUR, Z_TRACK, Z_MARKER = 0.0, 1.0, 2.0, 3.0
 MAX_CONTOURS = 400      # ship contours drawn per track (the first ones, from the track's start)
 MAX_LABELS = 200        # coordinate labels per axis of the grid
+BASE_RGB = (112, 72, 232)     # pinned baseline's prediction: violet
+OUTSIDE_RGB = (214, 51, 108)  # predicted segments outside the fitted envelope: crimson
+SYMBOL_FRACTION = 0.03        # ship symbols are drawn at least this fraction of the track extent long
+MIN_TICKS = 4                 # coordinate labels per axis over the data at least (when the grid allows)
+TOPDOWN_COS = 0.9995          # |cos| of the view-to-nadir angle (~1.8 deg) below which a plan view is tilted
 
 
 # ---------------------------------------------------------------------------------- geometry
@@ -118,6 +123,74 @@ def track_segments(df, z: float, max_points: int = 3000) -> np.ndarray:
     return np.stack([p[:-1], p[1:]], axis=1).astype(np.float32)
 
 
+def symbol_scale(L: float, box) -> int:
+    """Factor by which the ship symbols (contours, markers) are drawn enlarged so that they stay
+    readable on a long track: 1 when the ship is at least `SYMBOL_FRACTION` of the track's extent,
+    else the smallest whole factor that makes it so."""
+    e0, e1, n0, n1 = box
+    span = max(e1 - e0, n1 - n0, 1e-9)
+    if not (math.isfinite(span) and L > 0) or L >= SYMBOL_FRACTION * span:
+        return 1
+    return int(min(math.ceil(SYMBOL_FRACTION * span / L), 50))
+
+
+def readable_interval(df, drawn_length: float, interval: float) -> float:
+    """The contour interval actually drawn: `interval`, lengthened (in whole 10 s) where the ship
+    would sail less than one drawn ship length between two contours, so they do not overlap."""
+    try:
+        interval = float(interval)
+    except (TypeError, ValueError):
+        return interval
+    if df is None or len(df) < 2 or not math.isfinite(interval) or interval <= 0:
+        return interval
+    t = df[C.T].to_numpy()
+    dur = float(t[-1] - t[0])
+    dist = float(np.nansum(np.hypot(np.diff(df[C.X].to_numpy()), np.diff(df[C.Y].to_numpy()))))
+    if not (dur > 0 and dist > 0 and math.isfinite(dist)):
+        return interval
+    need = drawn_length / (dist / dur)
+    if interval >= need:
+        return interval
+    return float(min(math.ceil(need / 10.0) * 10.0, max(dur, interval)))
+
+
+def axis_step(lo: float, hi: float, step: float) -> float:
+    """Label step along one axis: the grid's section step, or its cell step (step / 5) when the
+    labelled range lo..hi along this axis would get fewer than `MIN_TICKS` labels (the narrow
+    axis of a long track)."""
+    n = math.floor(hi / step) - math.ceil(lo / step) + 1
+    return step if n >= MIN_TICKS else step / 5
+
+
+def view_is_plan(wxyz, tol: float = TOPDOWN_COS) -> bool:
+    """True if a camera (OpenCV convention: looks along +Z, image up = -Y) looks straight down
+    with north (scene +Y) up in the image."""
+    w, x, y, z = (float(c) for c in wxyz)
+    # z of column 2 (look direction) and y of column 1 (image down) of the rotation matrix
+    look_z = 1 - 2 * (x * x + y * y)
+    down_y = 1 - 2 * (x * x + z * z)
+    return look_z <= -tol and -down_y >= tol
+
+
+def plan_pose(look_at, distance: float) -> tuple:
+    """(position, look_at) of a north-up top-down camera at `distance` above `look_at` (the
+    tiny southward offset fixes the orbit controls' azimuth so that north is up)."""
+    lx, ly, lz = (float(v) for v in look_at)
+    d = max(float(distance), 1e-3)
+    return (lx, ly - 1e-3 * d, lz + d), (lx, ly, lz)
+
+
+def nice_below(x: float) -> float:
+    """The largest 1, 2, 5 x 10^k not above x."""
+    if not (x > 0 and math.isfinite(x)):
+        return 1.0
+    mag = 10 ** math.floor(math.log10(x))
+    for m in (5, 2, 1):
+        if m * mag <= x * (1 + 1e-9):
+            return m * mag
+    return mag
+
+
 def nice_step(span: float, target: int = 8) -> float:
     raw = max(span, 1e-9) / target
     mag = 10 ** math.floor(math.log10(raw))
@@ -158,25 +231,42 @@ def _finite(col) -> np.ndarray:
 # ---------------------------------------------------------------------------------- the view
 
 class PlanView:
-    """The plan view of one session, drawn with its own scene API (client.scene, or server.scene in tests)."""
+    """The plan view of one session, drawn with its own scene API (client.scene, or server.scene in tests).
+
+    Tracks: 'ref' (reference), 'pred' (prediction of the fitted set), 'base' (prediction of a
+    pinned baseline set, optional); the predicted segments outside the fit's state envelope are
+    over-drawn in `OUTSIDE_RGB`.  Ship symbols are enlarged on long tracks (`symbol_scale`) and
+    the contour interval lengthened where contours would overlap (`readable_interval`); the note
+    under the legend says so.  A north arrow and a scale bar follow the camera (`set_view`)."""
+
+    KEYS = ("ref", "pred", "base")
 
     def __init__(self, scene, ship, prefix: str = "/plan"):
         self.scene, self.ship, self.p = scene, ship, prefix.rstrip("/")
         self.L, self.B = ship.L, ship.particulars.B
-        self.ref_df = self.pred_df = None
+        self.ref_df = self.pred_df = self.base_df = None
         self.box = (-500.0, 500.0, -500.0, 500.0)
         self.contours = ([], [])
         self.markers = {}
         self.time_label = None
         self._grid_key = None
         self.grid_step = None
+        self.tick_steps = (None, None)      # (east, north) label steps of the grid
+        self.ticks = ((), ())               # (east values, north values) labelled
         self._labels: dict = {}
-        self._legend = ("reference", "prediction", "")
+        self._legend = None
         self._legend_box = None
+        self.legend_entries: tuple = ()    # names in the legend, in order
         self._note_key = None
         self._drawn: dict = {}             # (track key, part) -> what it was drawn from
         self._contours: dict = {}
         self.interval = 60.0
+        self.intervals: dict = {}          # track key -> contour interval drawn (s)
+        self.symbol_k = 1                  # ship symbols drawn k times their size
+        self.excursions: tuple = ()        # ((t_start, t_end), ...) of the prediction outside the envelope
+        self.overlay: dict = {}            # what the north arrow and scale bar show: {'scale_m', 'visible', ...}
+        self._overlay_nodes = None
+        self.plan_pose = None              # (look_at, distance) of the last top-down pose (set or seen)
         outline = hull_outline(self.L, self.B)
         # marker outline in scene axes at psi = 0 (body x forward -> north = scene Y)
         self._marker_poly = np.column_stack([outline[:, 1], outline[:, 0]])
@@ -187,22 +277,34 @@ class PlanView:
 
     def release(self) -> None:
         """Drop the tracks and geometry held for redrawing (the session ended)."""
-        self.ref_df = self.pred_df = None
+        self.ref_df = self.pred_df = self.base_df = None
         self.contours = ([], [])
         self._contours.clear()
         self._drawn.clear()
 
     # -- drawing -------------------------------------------------------------------------
-    def update(self, ref_df, pred_df, interval: float, ref_name: str, pred_name: str, stop_note: str = ""):
-        """Redraw what changed: tracks, contours, grid and legend (unchanged tracks are not resent)."""
-        self.ref_df, self.pred_df = ref_df, pred_df
+    def update(self, ref_df, pred_df, interval: float, ref_name: str, pred_name: str, stop_note: str = "",
+               base_df=None, base_name: str = "", excursions=()):
+        """Redraw what changed: tracks, contours, grid and legend (unchanged tracks are not resent).
+        excursions: ((t_start, t_end), ...) of the prediction outside the fitted envelope."""
+        self.ref_df, self.pred_df, self.base_df = ref_df, pred_df, base_df
         self.box = bounds([ref_df], cap_df=pred_df)
+        k = symbol_scale(self.L, self.box)
+        if k != self.symbol_k:
+            self.symbol_k = k
+            self._drawn = {key: v for key, v in self._drawn.items() if key[1] != "contours"}
+            for h in self.markers.values():
+                h.scale = float(k)
         self._draw_grid()
-        for df, key, rgb in ((ref_df, "ref", REF_RGB), (pred_df, "pred", PRED_RGB)):
+        for df, key, rgb in ((ref_df, "ref", REF_RGB), (pred_df, "pred", PRED_RGB), (base_df, "base", BASE_RGB)):
             self._draw_track(key, df, rgb)
-        if (ref_name, pred_name, stop_note) != self._legend or self._legend_box != self.box:
-            self._legend, self._legend_box = (ref_name, pred_name, stop_note), self.box
-            self._draw_legend(ref_name, pred_name, stop_note)
+        self._draw_excursions(pred_df, tuple(excursions or ()))
+        drawn = lambda df: df is not None and len(df) >= 2          # noqa: E731
+        legend = (ref_name if drawn(ref_df) else "", pred_name if drawn(pred_df) else "",
+                  base_name if drawn(base_df) else "", bool(self.excursions), stop_note)
+        if legend != self._legend or self._legend_box != self.box:
+            self._legend, self._legend_box = legend, self.box
+            self._draw_legend(*legend)
             self._note_key = None
         self.set_interval(interval)
 
@@ -214,19 +316,45 @@ class PlanView:
         if df is None or len(df) < 2:
             self.scene.add_line_segments(name, np.zeros((1, 2, 3), np.float32), rgb, visible=False)
         else:
-            self.scene.add_line_segments(name, track_segments(df, Z_TRACK), rgb,
+            self.scene.add_line_segments(name, track_segments(df, Z_TRACK + (0.1 if key == "base" else 0.0)), rgb,
                                          thickness=2.5 if key == "ref" else 2.2, thickness_units="screen")
 
+    def _draw_excursions(self, pred_df, segs: tuple) -> None:
+        """Over-draw the parts of the predicted track outside the fitted envelope."""
+        key = (pred_df is not None and id(pred_df), segs)
+        if self._drawn.get(("pred", "outside")) == key:
+            return
+        self._drawn[("pred", "outside")] = key
+        name = f"{self.p}/pred/outside"
+        pieces = []
+        if pred_df is not None and len(pred_df) >= 2:
+            t = pred_df[C.T].to_numpy()
+            for a, b in segs:
+                m = (t >= a - 1e-9) & (t <= b + 1e-9)
+                if m.sum() >= 2:
+                    pieces.append(track_segments(pred_df[m], Z_TRACK + 0.3, max_points=600))
+        self.excursions = tuple(segs) if pieces else ()
+        if pieces:
+            self.scene.add_line_segments(name, np.concatenate(pieces), OUTSIDE_RGB, thickness=5.0,
+                                         thickness_units="screen")
+        else:
+            self.scene.add_line_segments(name, np.zeros((1, 2, 3), np.float32), OUTSIDE_RGB, visible=False)
+
     def set_interval(self, interval: float):
-        """Draw the ship contours every `interval` seconds (and the legend note that states it)."""
+        """Draw the ship contours every `interval` seconds (lengthened where they would overlap)
+        and the legend note that states it."""
         sc, p = self.scene, self.p
         self.interval = float(interval)
+        k = self.symbol_k
         for df, key, rgb, fill in ((self.ref_df, "ref", REF_RGB, REF_FILL), (self.pred_df, "pred", PRED_RGB, PRED_FILL)):
             old = self._drawn.get((key, "contours"))
             if old is not None and old[0] is df and old[1] == self.interval:
                 continue
             self._drawn[(key, "contours")] = (df, self.interval)
-            cp = contour_polygons(df, self.L, self.B, interval)
+            # enlarged symbols must not overlap; at true size the user's interval stands
+            iv = readable_interval(df, k * self.L, self.interval) if k > 1 else self.interval
+            self.intervals[key] = iv
+            cp = contour_polygons(df, k * self.L, k * self.B, iv)
             self._contours[key] = cp
             if not cp:
                 sc.add_mesh_simple(f"{p}/{key}/contours", np.zeros((3, 3), np.float32), np.zeros((1, 3), np.uint32),
@@ -237,31 +365,35 @@ class PlanView:
             sc.add_mesh_simple(f"{p}/{key}/contours", v, f, color=fill, opacity=0.55, side="double",
                                cast_shadow=False, receive_shadow=False, material="toon3")
             sc.add_line_segments(f"{p}/{key}/outlines", polygons_segments(cp, Z_CONTOUR + 0.2), rgb,
-                                 thickness=1.2, thickness_units="screen")
+                                 thickness=1.4 if k > 1 else 1.2, thickness_units="screen")
         self.contours = (self._contours.get("ref", []), self._contours.get("pred", []))
-        if self._note_key != (self.interval, self.box):
-            self._note_key = (self.interval, self.box)
+        key = (self.interval, self.box, self.symbol_k, tuple(sorted(self.intervals.items())))
+        if self._note_key != key:
+            self._note_key = key
             self._draw_note()
 
     def set_time(self, t: float):
-        """Move the ship markers of both tracks to time t (hidden where a track has no data)."""
+        """Move the ship markers of the tracks to time t (hidden where a track has no data)."""
         sc, p = self.scene, self.p
-        for df, key, rgb in ((self.ref_df, "ref", REF_RGB), (self.pred_df, "pred", PRED_RGB)):
+        for df, key, rgb in ((self.ref_df, "ref", REF_RGB), (self.pred_df, "pred", PRED_RGB),
+                             (self.base_df, "base", BASE_RGB)):
             st = sample_state(df, t)
             h = self.markers.get(key)
             if h is None:
+                if st is None:
+                    continue
                 v, f = polygons_mesh([self._marker_poly], 0.0)
-                # the prediction's marker is translucent and above, so a marker hidden under the
-                # other still shows where the two ships coincide
+                # the predictions' markers are translucent and above, so a marker hidden under the
+                # other still shows where the ships coincide
                 h = sc.add_mesh_simple(f"{p}/{key}/marker", v, f, color=rgb, side="double", cast_shadow=False,
                                        receive_shadow=False, material="toon3",
-                                       opacity=0.7 if key == "pred" else None)
+                                       opacity=None if key == "ref" else 0.7, scale=float(self.symbol_k))
                 self.markers[key] = h
             if st is None:
                 h.visible = False
                 continue
             x, y, psi = st
-            h.position = (y, x, Z_MARKER + (0.5 if key == "pred" else 0.0))
+            h.position = (y, x, Z_MARKER + {"ref": 0.0, "pred": 0.5, "base": 0.3}[key])
             h.wxyz = heading_wxyz(psi)
             h.visible = True
         x0, y0, dx, dy = self._legend_xy()
@@ -297,50 +429,75 @@ class PlanView:
                     cell_color=(226, 230, 234), section_color=(170, 178, 186), cell_thickness=0.8,
                     section_thickness=1.2, position=((ge0 + ge1) / 2, (gn0 + gn1) / 2, Z_GRID),
                     fade_distance=1e9, fade_strength=0.0, shadow_opacity=0.0)
-        # coordinate labels just outside the data box (inside the camera view), at section lines
+        # coordinate labels just outside the data box (inside the camera view), at grid lines: the
+        # section lines, or the cell lines along an axis the data barely extend over
         if getattr(self, "_axes", None) is not None:
             self._axes.remove()                      # drops the old labels with it
             self._labels = {k: v for k, v in self._labels.items() if not k.startswith(f"{p}/axes/")}
         self._axes = sc.add_frame(f"{p}/axes", show_axes=False)
         le, ln = e0 - 0.06 * span, n0 - 0.06 * span
-        i = 0
-        for e in np.arange(math.ceil(le / step) * step, e1 + 0.1 * span, step)[:MAX_LABELS]:
+        se, sn = axis_step(le, e1 + 0.1 * span, step), axis_step(ln, n1 + 0.1 * span, step)
+        self.tick_steps = (se, sn)
+        east = np.arange(math.ceil(le / se) * se, e1 + 0.1 * span, se)[:MAX_LABELS]
+        north = np.arange(math.ceil(ln / sn) * sn, n1 + 0.1 * span, sn)[:MAX_LABELS]
+        self.ticks = (tuple(float(e) for e in east), tuple(float(n) for n in north))
+        for i, e in enumerate(east):
             self._label(f"{p}/axes/e{i}", f"{e:.0f}", position=(e, ln, 0.5), anchor="top-center",
-                         font_screen_scale=0.8)
-            i += 1
-        j = 0
-        for n in np.arange(math.ceil(ln / step) * step, n1 + 0.1 * span, step)[:MAX_LABELS]:
+                        font_screen_scale=0.8)
+        for j, n in enumerate(north):
             self._label(f"{p}/axes/n{j}", f"{n:.0f}", position=(le, n, 0.5), anchor="center-right",
-                         font_screen_scale=0.8)
-            j += 1
+                        font_screen_scale=0.8)
         self._label(f"{p}/axes/etitle", "y, east (m) →", position=((e0 + e1) / 2, ln - 0.06 * span, 0.5),
-                     anchor="top-center", font_screen_scale=0.9)
+                    anchor="top-center", font_screen_scale=0.9)
         self._label(f"{p}/axes/ntitle", "↑ x, north (m)", position=(le, n1 + 0.1 * span, 0.5),
-                     anchor="bottom-right", font_screen_scale=0.9)
+                    anchor="bottom-right", font_screen_scale=0.9)
         self.grid_box = (ge0, ge1, gn0, gn1)
+
+    def _rows(self) -> int:
+        lg = self._legend or ("", "", "", False, "")
+        return max(2, bool(lg[0]) + bool(lg[1]) + bool(lg[2]) + bool(lg[3]))
 
     def _legend_xy(self):
         e0, e1, n0, n1 = self.box
         span = max(e1 - e0, n1 - n0, 200.0)
-        return e0, n1 + 0.12 * span, 0.08 * span, 0.045 * span
+        dy = 0.045 * span
+        return e0, n1 + 0.03 * span + self._rows() * dy, 0.08 * span, dy
 
     def _draw_note(self):
         x0, y0, dx, dy = self._legend_xy()
-        note = f"ship contours every {self.interval:g} s · L = {self.L:g} m, B = {self.B:g} m"
-        self._label(f"{self.p}/legend/note", note, position=(x0, y0 - 2 * dy, 4.0), anchor="center-left",
-                             font_screen_scale=0.8)
+        iv = sorted(set(self.intervals.values())) or [self.interval]
+        every = f"{self.interval:g} s" if iv == [self.interval] else (
+            " / ".join(f"{v:g}" for v in iv) + f" s (asked {self.interval:g} s; lengthened so they do not overlap)")
+        size = (f"ship drawn ×{self.symbol_k} (L = {self.L:g} m, B = {self.B:g} m)" if self.symbol_k > 1
+                else f"L = {self.L:g} m, B = {self.B:g} m")
+        self._label(f"{self.p}/legend/note", f"ship contours every {every} · {size}",
+                    position=(x0, y0 - self._rows() * dy, 4.0), anchor="center-left", font_screen_scale=0.8)
 
-    def _draw_legend(self, ref_name: str, pred_name: str, stop_note: str):
+    def _draw_legend(self, ref_name: str, pred_name: str, base_name: str, outside: bool, stop_note: str):
         sc, p = self.scene, self.p
         x0, y0, dx, dy = self._legend_xy()
-        for i, (name, rgb) in enumerate(((ref_name, REF_RGB), (pred_name, PRED_RGB))):
+        entries = [(n, rgb) for n, rgb in ((ref_name, REF_RGB), (pred_name, PRED_RGB)) if n]
+        if base_name:
+            entries.append((base_name, BASE_RGB))
+        if outside:
+            entries.append(("prediction outside the fitted envelope (extrapolation)", OUTSIDE_RGB))
+        for i in range(4):
+            line, text = f"{p}/legend/line{i}", f"{p}/legend/text{i}"
+            if i >= len(entries):
+                if line in self._labels:
+                    sc.add_line_segments(line, np.zeros((1, 2, 3), np.float32), REF_RGB, visible=False)
+                    self._labels[line] = (self._labels[line][0], False)
+                    self._label(text, " ", visible=False, position=(x0, y0, 4.0))
+                continue
+            name, rgb = entries[i]
             y = y0 - i * dy
             seg = np.array([[[x0, y, 4.0], [x0 + dx, y, 4.0]]], np.float32)
-            h = sc.add_line_segments(f"{p}/legend/line{i}", seg, rgb, thickness=4, thickness_units="screen")
-            self._labels[f"{p}/legend/line{i}"] = (h, True)      # overlay-only: hidden for renders
-            self._label(f"{p}/legend/text{i}", name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
-                         font_screen_scale=0.95)
-        self._label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - 2.8 * dy, 4.0),
+            h = sc.add_line_segments(line, seg, rgb, thickness=4 if i < 3 else 6, thickness_units="screen")
+            self._labels[line] = (h, True)      # overlay-only: hidden for renders
+            self._label(text, name, position=(x0 + 1.15 * dx, y, 4.0), anchor="center-left",
+                        font_screen_scale=0.95)
+        self.legend_entries = tuple(n for n, _ in entries)
+        self._label(f"{p}/legend/stop", stop_note or " ", position=(x0, y0 - (len(entries) + 0.8) * dy, 4.0),
                     anchor="center-left", font_screen_scale=0.9, visible=bool(stop_note))
 
     def _label(self, name: str, text: str, visible: bool = True, **kw):
@@ -349,13 +506,67 @@ class PlanView:
         return h
 
     def set_labels_visible(self, on: bool) -> None:
-        """Hide the HTML labels (e.g. for ``get_render``, which draws them at a wrong scale) or
-        restore them."""
+        """Hide the HTML labels and the overlay-only geometry (legend lines, north arrow, scale bar;
+        e.g. for ``get_render``, which draws labels at a wrong scale) or restore them."""
         for h, want in list(self._labels.values()):
             try:
                 h.visible = bool(want and on)
             except Exception:                                      # pragma: no cover - node gone
                 pass
+
+    # -- north arrow and scale bar ---------------------------------------------------------------
+    def set_view(self, look_at, distance: float, fov: float, aspect: float, plan: bool = True) -> None:
+        """Place the north arrow (top right) and the scale bar (bottom right) in the part of the
+        plane the camera sees; hidden in the 3-D view, where no single scale holds."""
+        sc, p = self.scene, self.p
+        if self._overlay_nodes is None:
+            tri = np.array([[0.0, 1.0, 0.0], [-0.45, -0.6, 0.0], [0.0, -0.25, 0.0], [0.45, -0.6, 0.0]], np.float32)
+            arrow = sc.add_mesh_simple(f"{p}/overlay/north", tri, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+                                       color=(40, 40, 40), side="double", cast_shadow=False, receive_shadow=False,
+                                       material="toon3", visible=False)
+            unit = np.array([[[-1, 0, 0], [0, 0, 0]], [[-1, -1, 0], [-1, 1, 0]], [[0, -1, 0], [0, 1, 0]],
+                             [[-0.5, -0.6, 0], [-0.5, 0.6, 0]]], np.float32)
+            bar = sc.add_line_segments(f"{p}/overlay/scale", unit, (30, 30, 30), thickness=3.0,
+                                       thickness_units="screen", visible=False)
+            nlab = sc.add_label(f"{p}/overlay/n", "N", anchor="top-center", font_screen_scale=1.1, visible=False)
+            slab = sc.add_label(f"{p}/overlay/scale_text", " ", anchor="bottom-center", font_screen_scale=0.9,
+                                visible=False)
+            self._overlay_nodes = (arrow, bar, nlab, slab)
+        arrow, bar, nlab, slab = self._overlay_nodes
+        names = (f"{p}/overlay/north", f"{p}/overlay/scale", f"{p}/overlay/n", f"{p}/overlay/scale_text")
+        try:
+            d, fov, aspect = float(distance), float(fov), float(aspect)
+            lx, ly, lz = (float(v) for v in look_at)
+            ok = plan and all(math.isfinite(v) for v in (d, fov, aspect, lx, ly, lz)) and d > 0 and 0 < fov < math.pi
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            for n, h in zip(names, self._overlay_nodes):
+                self._labels[n] = (h, False)
+                h.visible = False
+            self.overlay = {"visible": False}
+            return
+        hn = d * math.tan(fov / 2)                 # half the visible north extent (m)
+        he = hn * max(min(aspect, 10.0), 0.1)      # half the visible east extent (m)
+        length = nice_below(0.4 * he)              # ~ a fifth of the visible width
+        z = lz + 5.0
+        a = 0.05 * hn                              # arrow half-length
+        ax, ay = lx + he - 0.08 * hn - a, ly + hn - 0.1 * hn - a
+        bx, by = lx + he - 0.08 * hn, ly - hn + 0.1 * hn
+        tick = 0.015 * hn
+        state = dict(visible=True, scale_m=length, arrow=(ax, ay), bar=(bx - length, by, bx, by),
+                     view_m=(2 * he, 2 * hn))
+        if self.overlay == state:
+            return
+        self.overlay = state
+        arrow.position, arrow.scale = (ax, ay, z), float(a)
+        bar.position, bar.scale = (bx, by, z), (float(length), float(tick), 1.0)
+        nlab.position = (ax, ay - 0.75 * a, z)
+        slab.position = (bx - length / 2, by + 1.5 * tick, z)
+        slab.text = f"{length:g} m" if length < 1000 else f"{length / 1000:g} km"
+        for n, h in zip(names, self._overlay_nodes):
+            self._labels[n] = (h, True)
+            h.visible = True
 
     # -- camera --------------------------------------------------------------------------
     def camera_pose(self, aspect: float = 1.6) -> dict:
@@ -381,3 +592,37 @@ class PlanView:
         camera.up_direction = (0.0, 0.0, 1.0)
         camera.position = pose["position"]        # position first: it drags look_at along,
         camera.look_at = pose["look_at"]          # then aim at the centre (viser 1.1 semantics)
+        self.plan_pose = (np.asarray(pose["look_at"], float),
+                          float(np.linalg.norm(np.subtract(pose["position"], pose["look_at"]))))
+        self.set_view(pose["look_at"], pose["position"][2], pose["fov"], aspect)
+
+    def orbited(self, camera) -> bool:
+        """True if a reported camera pose is an orbit of the last plan pose (same look-at point,
+        same distance: what a drag does) and so should spring back; a plan pose becomes the new
+        reference.  Other poses -- e.g. the browser echoing its pose from before our camera fit
+        -- are left alone, so a late echo never undoes the fit."""
+        look = np.asarray(camera.look_at, float)
+        dist = float(np.linalg.norm(np.asarray(camera.position, float) - look))
+        if view_is_plan(camera.wxyz):
+            self.plan_pose = (look, dist)
+            return False
+        if self.plan_pose is None:
+            return False
+        l0, d0 = self.plan_pose
+        return abs(dist - d0) <= 0.02 * d0 + 1e-3 and float(np.linalg.norm(look - l0)) <= 1e-3 * d0 + 0.5
+
+    def snap_to_plan(self, camera) -> bool:
+        """Turn a tilted or rotated camera back to north-up top-down about the same look-at point
+        at the same distance (pan and zoom are kept).  Returns whether it moved the camera."""
+        if view_is_plan(camera.wxyz):
+            return False
+        look = np.asarray(camera.look_at, float)
+        dist = float(np.linalg.norm(np.asarray(camera.position, float) - look))
+        if not (math.isfinite(dist) and dist > 0 and np.all(np.isfinite(look))):
+            return False
+        pos, look_at = plan_pose(look, dist)
+        camera.up_direction = (0.0, 0.0, 1.0)
+        camera.position = pos
+        camera.look_at = look_at
+        self.plan_pose = (np.asarray(look_at, float), dist)
+        return True

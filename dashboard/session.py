@@ -16,6 +16,7 @@ delays another user's GUI changes; uploads are parsed in a child process (`uploa
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import shutil
 import sys
@@ -25,7 +26,7 @@ import time
 import traceback
 from collections import OrderedDict, deque
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from shipid.engine.errors import InputError
@@ -36,11 +37,36 @@ from . import uploads
 from .controls import Controls
 from .guard import Budget, ClientGuard, Limits, Notifier
 from .pipeline import Pipeline, Results, default_settings, manoeuvre_options
+from .refinement import RefinedSet, RefineJob, fit_part, refine_threads
 from .results import ResultsPanel
 from .scene import PlanView
 
 _ids = itertools.count(1)
 LOG_LEN = 10_000            # entries kept in each per-session log (latencies, stage log, notifications)
+
+
+RAIL_PX = 36               # viser's rail of a minimised docked column
+
+
+def layout_for(window_w: int) -> tuple[int, int, bool]:
+    """(control panel width, results panel width, results panel minimised) for a browser window
+    `window_w` px wide: the two docks take at most half of it."""
+    w = max(int(window_w or 1600), 320)
+    if w < 1250:
+        return max(240, min(320, int(0.3 * w))), 520, True
+    left = int(min(max(0.22 * w, 280), 370))
+    right = int(min(max(0.5 * w - left, 320), 640))
+    return left, right, False
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A pinned fit: what the current one is compared with."""
+    label: str
+    fit: object                 # FitResult
+    settings: object            # pipeline.Settings it was fitted with
+    metrics_pred: dict | None   # IMO figures of its prediction when pinned
+    when: str
 
 
 class _Log(list):
@@ -56,13 +82,14 @@ class Session:
     def __init__(self, gui, scene, ship, tracks, *, client=None, references=None, debounce: float = 0.05,
                  max_delay: float = 0.25, busy_after: float = 0.3, limits: Limits | None = None,
                  executor: ThreadPoolExecutor | None = None, upload_slots: threading.Semaphore | None = None,
-                 upload_budget: Budget | None = None, tmp_root: Path | None = None):
+                 upload_budget: Budget | None = None, tmp_root: Path | None = None,
+                 refine_slots: threading.Semaphore | None = None):
         self.id = next(_ids)
         self.gui, self.scene, self.client, self.ship = gui, scene, client, ship
         self.limits = limits or Limits()
         self.tracks: "OrderedDict[str, Track]" = OrderedDict((t.name, t) for t in tracks)
         self.settings = default_settings(list(self.tracks.values()), ship)
-        self.view = {"interval": 90.0, "time": 0.0}
+        self.view = {"interval": 90.0, "time": 0.0, "3d": False}   # '3d': tilting allowed
         self.pipeline = Pipeline(ship, references)
         self.result: Results | None = None
         self.notifications: list = _Log()   # (title, body) in order
@@ -72,6 +99,16 @@ class Session:
         self.last_sent: list = []
         self.stage_log: list = _Log()       # per recompute: ((stage, seconds), ...)
         self.busy_count = self.compute_count = 0
+        self.snaps = 0                      # tilted / rotated plan views turned back to top-down
+        self.baseline: Baseline | None = None
+        self._baseline_n = 0
+        self.refined: RefinedSet | None = None   # the last refinement of the current fit (accepted or not)
+        self.refine_job: RefineJob | None = None
+        self.refine_log: list = _Log()      # (state, status, seconds) of every refinement that ended
+        self._refine_n = 0
+        self._refine_slots = refine_slots or threading.Semaphore(1)
+        self.refine_fn = None               # engine refine (tests may wrap it)
+        self.hand_log: list = _Log()        # every hand change: (time, coefficient, factor before, after)
         self.debounce, self.max_delay, self.busy_after = debounce, max_delay, busy_after
         self._lock = threading.RLock()
         self._cond = threading.Condition(self._lock)
@@ -90,6 +127,7 @@ class Session:
         self._busy_told: dict = {}        # task kind -> when a 'Busy' notice was last shown
         self._tmp_root = Path(tmp_root) if tmp_root is not None else None
         self._tmp: Path | None = None     # this session's upload folder, made on the first upload
+        self._sidecars: dict = {}         # stem -> bytes of an uploaded .meta.json awaiting its CSV
         self.rejections = Notifier(self, self.limits)
         self.guard = None
         if client is not None:            # check what the browser sends before any control exists
@@ -102,10 +140,20 @@ class Session:
             pass
         self.controls = Controls(self, gui)
         self.panel = ResultsPanel(self, gui)
+        self.layout: tuple | None = None  # (left width, right width, right minimised) last sent
+        self._window_w = None             # browser window width (px) the layout was made for
+        self._layout_t = time.monotonic()  # when the layout was last sent
+        self._layout_candidate = None     # (window width estimate, since when) awaiting confirmation
         try:
             gui.main_panel.dock_left()
-            gui.main_panel.set_width(370)
             self.panel.dock()
+            w = None
+            if client is not None:        # the first camera message: canvas = window (nothing docked yet)
+                try:
+                    w = int(client.camera.image_width)
+                except Exception:                                  # noqa: BLE001 - not reported yet
+                    w = None
+            self.apply_layout(w or 1600)
         except Exception:                                          # pragma: no cover - layout is cosmetic
             pass
         self.plan = PlanView(scene, ship, prefix=f"/plan{self.id}")
@@ -175,6 +223,257 @@ class Session:
             with self._scene_lock:
                 self.plan.fit_camera(self.client.camera)
 
+    # ---------------------------------------------------------------- baseline
+    def pin_baseline(self) -> None:
+        """Pin the current fit as the baseline the next fits are compared with (coefficients, singular
+        values, predicted track, IMO figures)."""
+        self.wait_idle(10.0)
+        r = self.result
+        if r is None or r.fit is None:
+            raise InputError("nothing to pin: the current settings give no fit")
+        with self._lock:
+            self._baseline_n += 1
+            s = r.settings
+            label = f"#{self._baseline_n} {s.preset}, {len(r.fit.coefficients)} coeff., h = {s.h:g} s"
+            self.baseline = Baseline(label, r.fit, r.settings, r.metrics_pred, time.strftime("%H:%M:%S"))
+        self.controls.show_baseline(self.baseline)
+        self.request()
+
+    def clear_baseline(self) -> None:
+        with self._lock:
+            self.baseline = None
+        self.controls.show_baseline(None)
+        self.request()
+
+    def baseline_prediction(self, r: Results):
+        """The baseline set's prediction of the current manoeuvre (memoised), or None."""
+        b = self.baseline
+        if b is None or r is None:
+            return None
+        try:
+            s = replace(b.settings, manoeuvre=r.settings.manoeuvre)
+            return self.pipeline.predict(s, ("baseline", id(b.fit)), b.fit, dict(self.tracks))
+        except InputError:
+            return None
+
+    # ---------------------------------------------------------------- refinement
+    def start_refine(self, options=None) -> RefineJob | None:
+        """Refine the current SVD fit on the selected tracks in the background (`RefineJob`):
+        progress in the control panel, Cancel stops it; when it ends the refined set (if accepted)
+        replaces the fit for predictions and tables until the fit settings change."""
+        with self._lock:
+            job = self.refine_job
+            if self._closed or (job is not None and job.active):
+                busy = job is not None and job.active
+            else:
+                busy = None
+        if busy:
+            self.notify("Busy", "a refinement is already running; cancel it first.", color="orange", seconds=5.0)
+            return None
+        if busy is not None:
+            return None
+        if not self.wait_idle(30.0):
+            raise InputError("the fit is still being computed; try again in a moment")
+        with self._lock:
+            r, settings = self.result, self.settings
+        if r is None or r.svd_fit is None or fit_part(r.settings) != fit_part(settings):
+            raise InputError("nothing to refine: the current settings give no fit")
+        if options is None:
+            options = self.controls.refine_options()
+        if options.threads is None:
+            options = replace(options, threads=refine_threads())
+        tracks = [self.tracks[n] for n in r.settings.tracks if n in self.tracks]
+        start = fit_part(settings)
+
+        def still_valid():
+            if self._closed:
+                return "the session ended"
+            if fit_part(self.settings) != start:
+                return "the fit settings changed"
+            return None
+
+        job = RefineJob(r.svd_fit, tracks, self.ship, r.data, options, still_valid=still_valid,
+                        on_progress=self._refine_progress, on_done=self._refine_done, slots=self._refine_slots,
+                        refine_fn=self.refine_fn)
+        job.start_settings = start
+        with self._lock:
+            self.refine_job = job
+        self.controls.show_refine(self)
+        job.start()
+        return job
+
+    def cancel_refine(self, reason: str = "cancelled") -> bool:
+        job = self.refine_job
+        if job is None or not job.active:
+            return False
+        job.cancel(reason)
+        self.controls.show_refine(self)
+        return True
+
+    def wait_refine(self, timeout: float = 60.0) -> bool:
+        """Block until the running refinement ended (tests)."""
+        job = self.refine_job
+        if job is None:
+            return True
+        job.thread.join(timeout)
+        return not job.thread.is_alive()
+
+    def _refine_progress(self, job: RefineJob) -> None:
+        if not self._closed and job is self.refine_job:
+            self.controls.show_refine(self)
+            r = self.result
+            self.panel.show_refinement(r.refine if r is not None else None)
+
+    def _refine_done(self, job: RefineJob) -> None:
+        if self._closed:
+            return
+        self.refine_log.append((job.state, getattr(job.result, "status", ""), job.seconds))
+        if job.state == "done":
+            res = job.result
+            with self._lock:
+                valid = fit_part(self.settings) == job.start_settings
+                if valid:
+                    self._refine_n += 1
+                    self.refined = RefinedSet(self._refine_n, job.svd, res, job.start_settings, job.options)
+            if not valid:
+                self.notify("Refinement discarded", "the fit settings changed while it ran.", color="orange")
+            elif res.accepted:
+                self.notify("Refinement accepted", f"{res.status}: objective {res.cost_before:.4g} → "
+                            f"{res.cost_after:.4g} in {res.seconds:.1f} s; the refined set is used for the predictions "
+                            "and tables (results tab 'Refinement').", color="green", seconds=8.0)
+            else:
+                self.notify(f"Refinement {res.status}", f"{res.reason}. The SVD set is kept.", color="orange",
+                            seconds=15.0)
+        elif job.state == "cancelled":
+            self.notify("Refinement cancelled", f"{job.text}; the fit shown is still the SVD set.", color="orange",
+                        seconds=6.0)
+        elif job.state == "failed":
+            if isinstance(job.error, InputError):
+                self.notify("Refinement failed", str(job.error), color="red", seconds=12.0)
+            else:
+                self.report_error(job.error, getattr(job, "traceback", ""))
+        self.controls.show_refine(self)
+        self.request()
+
+    # ---------------------------------------------------------------- hand tuning
+    def set_scale(self, name: str, factor: float) -> None:
+        """Hand tuning: the fitted value of `name` times `factor` (1 = as fitted); recorded in
+        `hand_log` (a slider drag is one entry: consecutive changes of the same coefficient merge)."""
+        factor = round(float(factor), 6)
+        with self._lock:
+            sc = dict(self.settings.scales)
+            old = sc.get(name, 1.0)
+            if factor == old:
+                return
+            if factor == 1.0:
+                sc.pop(name, None)
+            else:
+                sc[name] = factor
+            now = time.time()
+            last = self.hand_log[-1] if self.hand_log else None
+            if last is not None and last[1] == name and now - last[4] < 2.0:
+                self.hand_log[-1] = (last[0], name, last[2], factor, now)
+            else:
+                self.hand_log.append((now, name, old, factor, now))
+            scales = tuple((n, sc[n]) for n in sorted(sc))
+        self.set(scales=scales)
+
+    def reset_scales(self, names=None) -> None:
+        """Back to the fitted values: the coefficients `names` (all when None)."""
+        with self._lock:
+            sc = dict(self.settings.scales)
+            for n in (list(sc) if names is None else names):
+                if n in sc:
+                    self.hand_log.append((time.time(), n, sc[n], 1.0, time.time()))
+                    sc.pop(n)
+            scales = tuple((n, sc[n]) for n in sorted(sc))
+        self.controls.show_scales(dict(scales))
+        self.set(scales=scales)
+
+    def hand_history(self) -> tuple:
+        """Every hand change, for the provenance of an exported set: ({time, coefficient, from, to}, ...)."""
+        return tuple({"time": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(t)), "coefficient": n,
+                      "from": a, "to": b} for t, n, a, b, _ in list(self.hand_log))
+
+    def export_fit(self):
+        """The current set as exported: a hand-tuned one with the history of the hand changes."""
+        r = self.result
+        fit = r.fit
+        prov = dict(fit.provenance)
+        if "hand_tuned" in prov:
+            entry = dict(prov["hand_tuned"])
+            entry["history"] = self.hand_history()
+            fit = replace(fit, provenance=tuple((k, entry if k == "hand_tuned" else v) for k, v in fit.provenance))
+        return fit
+
+    def apply_layout(self, window_w: int) -> None:
+        """Dock widths for a browser window `window_w` px wide (`layout_for`): the plan view keeps
+        at least half the width; below 1250 px the results panel starts minimised (its rail
+        expands it)."""
+        lay = layout_for(window_w)
+        self._window_w = int(window_w)
+        if lay == self.layout:
+            return
+        old, self.layout = self.layout, lay
+        self._layout_t = time.monotonic()
+        left, right, mini = lay
+        self.gui.main_panel.set_width(left)
+        self.panel.panel.set_width(right)
+        if mini:
+            self.panel.panel.minimize()
+        elif old is not None and old[2]:
+            self.panel.panel.expand()
+
+    def _check_layout(self, camera) -> None:
+        """Re-make the layout when the canvas shows the window changed width (or the docks squeeze
+        the canvas to viser's 120 px minimum, which hides the window width)."""
+        if self.layout is None:
+            return
+        c = int(camera.image_width)
+        left, right, mini = self.layout
+        if c <= 130:                      # squeezed: the window width is unknown, go compact
+            if not mini or left > 260:
+                self.apply_layout(min(self._window_w or 1000, 1000))
+            return
+        # (with the results panel minimised by us the user may have expanded it: the estimate
+        # would be wrong, and re-minimising would fight them; so only a wider window counts then)
+        if time.monotonic() - self._layout_t < 2.0:
+            return                        # the docks are still being applied: transient canvas sizes
+        w = c + left + (RAIL_PX if mini else right)
+        wider = bool(self._window_w) and w > 1.15 * self._window_w
+        narrower = not mini and c < 0.3 * w
+        if not (wider or narrower):
+            self._layout_candidate = None
+            return
+        # act on an estimate only when a report 1.5 s later confirms it (docks being resized by
+        # the browser give transient canvas sizes, the more so on a loaded machine)
+        now, cand = time.monotonic(), self._layout_candidate
+        if cand is None or abs(cand[0] - w) > 0.05 * w:
+            self._layout_candidate = (w, now)
+            if self.client is not None:   # the camera may send nothing more: look again then
+                t = threading.Timer(1.6, lambda: None if self._closed else self._check_layout(self.client.camera))
+                t.daemon = True
+                t.start()
+        elif now - cand[1] >= 1.5:
+            self._layout_candidate = None
+            self.apply_layout(w)
+
+    def set_3d(self, on: bool) -> None:
+        """Allow tilting the plan view (a 3-D view) or return to the plan: top-down, north up,
+        about the same point at the same distance."""
+        self.view["3d"] = bool(on)
+        if self.client is not None:
+            with self._scene_lock:
+                cam = self.client.camera
+                if not on:
+                    self.plan.snap_to_plan(cam)
+                self._show_overlay(cam)
+
+    def _show_overlay(self, cam) -> None:
+        look = tuple(float(v) for v in cam.look_at)
+        dist = math.dist(tuple(float(v) for v in cam.position), look)
+        self.plan.set_view(look, dist, float(cam.fov), float(cam.aspect), plan=not self.view["3d"])
+
     def close(self) -> None:
         """Stop the worker and the queued tasks, drop the caches, results and upload folder."""
         with self._cond:
@@ -183,6 +482,9 @@ class Session:
             self._closed = True
             self._tasks.clear()
             self._cond.notify_all()
+            job = self.refine_job
+        if job is not None:
+            job.cancel("the session ended")
         if threading.current_thread() is not self._worker:
             self._worker.join(5.0)
         if self.guard is not None:
@@ -305,9 +607,9 @@ class Session:
             raise InputError("nothing to export yet: the current settings give no fit")
         stem = f"{self.ship.name}_{r.settings.preset}" if r is not None else self.ship.name
         if kind == "json":
-            self.download(f"{stem}_coefficients.json", (to_json(r.fit) + "\n").encode())
+            self.download(f"{stem}_coefficients.json", (to_json(self.export_fit()) + "\n").encode())
         elif kind == "csv":
-            self.download(f"{stem}_coefficients.csv", to_csv(r.fit).encode())
+            self.download(f"{stem}_coefficients.csv", to_csv(self.export_fit()).encode())
         elif kind == "html":
             self.download(f"{stem}_report.html", report.build_report(self).encode())
         elif kind == "png":
@@ -315,16 +617,35 @@ class Session:
         else:
             raise InputError(f"unknown export '{kind}'")
 
-    def add_upload(self, filename: str, content: bytes, rudder_sign: str = "starboard") -> str | None:
+    def add_upload(self, filename: str, content: bytes, rudder_sign: str = "starboard",
+                   scale: float | None = None) -> str | None:
         """Validate an uploaded track (shipid CSV, or a SIMMAN 2008 HSVA/MARIN .dat file detected by
         engine.loaders); add it to this session only. Returns its name or None.
 
         The file is read in a child process (`uploads.read_upload`: memory cap, timeout, one
         upload at a time for the whole server); files over ``limits.max_upload_bytes`` are refused
         unread.  rudder_sign: convention of a shipid CSV uploaded without its sidecar ('port'
-        negates delta, like a sidecar saying so would)."""
+        negates delta, like a sidecar saying so would).
+
+        A sidecar ``<stem>.meta.json`` uploaded before its CSV is kept for it (name, ship, scale,
+        rudder convention, as the engine reads it).  scale: the model scale of a CSV without a
+        sidecar (default: the ship's).  A track at another scale than the ship is Froude-scaled to
+        the ship's scale (engine froude_scale_track), with a notice; never taken as full scale."""
+        from shipid.engine.io.shipid_csv import SIDECAR_SUFFIX
+        from shipid.engine.track import froude_scale_track
         base = Path(filename or "upload.csv").name[:200]
         safe = re.sub(r"[^A-Za-z0-9_.-]", "_", base) or "upload.csv"
+        if safe.lower().endswith(SIDECAR_SUFFIX):
+            if len(content) > min(self.limits.max_upload_bytes, 1024 * 1024):
+                self.notify("Upload rejected", f"{base}: a sidecar over 1 MB", color="red", seconds=12.0)
+                return None
+            stem = safe[: -len(SIDECAR_SUFFIX)]
+            with self._lock:
+                self._sidecars[stem] = content
+                while len(self._sidecars) > 32:
+                    self._sidecars.pop(next(iter(self._sidecars)))
+            self.notify("Sidecar kept", f"{base}: used for the next upload of {stem}.csv", color="blue")
+            return None
         if not safe.lower().endswith((".csv", ".dat")):
             self.notify("Upload rejected", f"{base}: expected a .csv track or a SIMMAN .dat file", color="red",
                         seconds=12.0)
@@ -343,17 +664,32 @@ class Session:
                 self._tmp = Path(tempfile.mkdtemp(prefix=f"session{self.id}-", dir=self._tmp_root))
             path = self._tmp / safe
         path.write_bytes(content)
+        side = None
+        with self._lock:
+            side_bytes = self._sidecars.pop(Path(safe).stem, None) if safe.lower().endswith(".csv") else None
+        if side_bytes is not None:
+            side = path.with_name(Path(safe).stem + SIDECAR_SUFFIX)
+            side.write_bytes(side_bytes)
+        ship_scale = float(self.ship.scale)
         try:
             with self._upload_slots:
                 if self._closed:
                     return None
                 tr = uploads.read_upload(path, self.settings.h, rudder_sign, timeout=self.limits.upload_timeout,
-                                         memory=self.limits.upload_memory, max_rows=self.limits.upload_rows)
+                                         memory=self.limits.upload_memory, max_rows=self.limits.upload_rows,
+                                         scale=ship_scale if scale is None else float(scale))
+            if abs(tr.meta.scale / ship_scale - 1.0) > 1e-6:
+                old = tr.meta.scale
+                tr = froude_scale_track(tr, ship_scale)
+                self.notify("Track scaled", f"{base} is at scale 1:{old:g}, the ship '{self.ship.name}' at 1:"
+                            f"{ship_scale:g}: Froude-scaled to the ship's scale.", color="blue", seconds=10.0)
         except InputError as e:
             self.notify("Upload rejected", f"{base}: " + str(e).replace(str(path), base), color="red", seconds=15.0)
             return None
         finally:
             path.unlink(missing_ok=True)
+            if side is not None:
+                side.unlink(missing_ok=True)
         if self._closed:
             return None
         with self._lock:
@@ -386,7 +722,7 @@ class Session:
                     self._cond.wait(left)
                 if self._closed:
                     return
-                settings, t_first = self.settings, self._t_first
+                settings, t_first, refined = self.settings, self._t_first, self.refined
                 self._batch_t0 = t_first
                 refit, self._refit_camera = self._refit_camera, False
                 self._dirty, self._t_first, self._computing = False, None, True
@@ -394,7 +730,7 @@ class Session:
             timer.daemon = True
             timer.start()
             try:
-                self._compute(settings, refit)
+                self._compute(settings, refit, refined)
             except Exception as exc:                             # noqa: BLE001 - the worker must survive
                 self.report_error(exc, traceback.format_exc())
             finally:
@@ -426,12 +762,22 @@ class Session:
             self.client.flush()
         self.latencies_fit.append(time.perf_counter() - self._batch_t0)
 
-    def _compute(self, settings, refit: bool) -> None:
+    def _compute(self, settings, refit: bool, refined=None) -> None:
         t0 = time.perf_counter()
-        r = self.pipeline.run(settings, dict(self.tracks), on_fit=self._push_fit)
+        r = self.pipeline.run(settings, dict(self.tracks), on_fit=self._push_fit, refined=refined)
         self.compute_count += 1
         if self._closed:                                 # the browser left meanwhile
             return
+        if refined is not None and r.refine is None:     # the fit settings changed: the refined set is void
+            with self._lock:
+                dropped = self.refined is refined
+                if dropped:
+                    self.refined = None
+            if dropped:
+                if refined.result.accepted:
+                    self.notify("Refined set discarded", "the fit settings changed; the fit shown is the SVD fit of "
+                                "the new settings (refine it again if needed).", color="orange", seconds=8.0)
+                self.controls.show_refine(self)
         t1 = time.perf_counter()
         self.last_sent = self.last_sent + self.panel.show(r)
         t2 = time.perf_counter()
@@ -465,8 +811,24 @@ class Session:
         self._last_pred = r.prediction
 
     def _on_camera(self, camera) -> None:
-        """Refit when the canvas changes shape (panels docking, window resize) while the camera
-        is still where we put it; a camera the user moved is left alone."""
+        """The browser's camera moved.  Plan view (not '3D view'): a tilt or a rotation (an
+        ordinary drag) is turned back to top-down north-up about the same point at the same
+        distance, so only pan and zoom remain; the north arrow and scale bar follow.  Refit when
+        the canvas changes shape (panels docking, window resize) while the camera is still where
+        we put it; a camera the user moved is left alone."""
+        if self._closed:
+            return
+        try:
+            with self._scene_lock:
+                if not self.view["3d"] and self.plan.orbited(camera) and self.plan.snap_to_plan(camera):
+                    self.snaps += 1
+                self._show_overlay(camera)
+        except Exception:                                          # noqa: BLE001 - cosmetic
+            pass
+        try:
+            self._check_layout(camera)
+        except Exception:                                          # noqa: BLE001 - cosmetic
+            pass
         try:
             fp = self._fitted_pose
             if fp is None or self._closed:
@@ -484,15 +846,24 @@ class Session:
     def _update_plan(self, r: Results, old: Results | None, refit: bool) -> None:
         ref_df = r.reference.data if r.reference is not None else None
         pred_df = r.prediction.track.data if r.prediction is not None else None
-        changed = old is None or old.reference is not r.reference or old.prediction is not r.prediction
+        pinned = self.baseline                     # (another thread may clear it meanwhile)
+        base = self.baseline_prediction(r) if pinned is not None else None
+        base_df = base.track.data if base is not None else None
+        exc = tuple((e.t_start, e.t_end) for e in r.excursions)
+        changed = (old is None or old.reference is not r.reference or old.prediction is not r.prediction
+                   or base_df is not self.plan.base_df or exc != self.plan.excursions)
         with self._scene_lock:
             if changed:
                 note = ""
                 if r.prediction is not None and r.prediction.diverged:
                     note = f"⚠ prediction {r.prediction.reason}"
+                base_name = f"baseline — {pinned.label}" if base_df is not None else ""
                 self.plan.update(ref_df, pred_df, self.view["interval"], ref_name=r.reference_label or "reference",
-                                 pred_name="prediction — fitted set", stop_note=note)
-                ends = [float(df["t_s"].iloc[-1]) for df in (ref_df, pred_df) if df is not None and len(df)]
+                                 pred_name="prediction — fitted set", stop_note=note, base_df=base_df,
+                                 base_name=base_name, excursions=exc)
+                self.controls.set_legend(pred_df is not None and len(pred_df) >= 2,
+                                         pinned.label if base_df is not None else "", bool(self.plan.excursions))
+                ends = [float(df["t_s"].iloc[-1]) for df in (ref_df, pred_df, base_df) if df is not None and len(df)]
                 self.controls.set_time_range(max(ends) if ends else 1.0)
                 self.view["time"] = min(self.view["time"], float(self.controls.time.max))
                 self.plan.set_time(self.view["time"])

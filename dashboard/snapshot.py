@@ -13,7 +13,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from shipid.engine import columns as C
 
-from .scene import PRED_FILL, PRED_RGB, REF_FILL, REF_RGB, contour_polygons, nice_step
+from .scene import BASE_RGB, OUTSIDE_RGB, PRED_FILL, PRED_RGB, REF_FILL, REF_RGB, contour_polygons, nice_step
 
 
 def _font(size: int):
@@ -25,17 +25,20 @@ def _font(size: int):
     return ImageFont.load_default()
 
 
-def _overlay(img: Image.Image, names, m_per_px: float | None, note: str) -> Image.Image:
+def _overlay(img: Image.Image, names, m_per_px: float | None, note: str, colors=None) -> Image.Image:
     d = ImageDraw.Draw(img)
     f, fs = _font(15), _font(12)
     x0, y0 = 14, 12
+    colors = list(colors or (REF_RGB, PRED_RGB))
+    names = list(names)[:len(colors)]
     w = 14 + max(d.textlength(n, font=f) for n in names) + 56
-    d.rectangle([x0 - 6, y0 - 6, x0 + w, y0 + 66], fill=(255, 255, 255), outline=(200, 200, 200))
-    for i, (n, rgb) in enumerate(zip(names, (REF_RGB, PRED_RGB))):
+    h = 22 * len(names) + 22
+    d.rectangle([x0 - 6, y0 - 6, x0 + w, y0 + h], fill=(255, 255, 255), outline=(200, 200, 200))
+    for i, (n, rgb) in enumerate(zip(names, colors)):
         y = y0 + 10 + 22 * i
         d.line([x0, y, x0 + 40, y], fill=rgb, width=4)
         d.text((x0 + 48, y - 9), n, fill=(20, 20, 20), font=f)
-    d.text((x0, y0 + 48), note, fill=(90, 90, 90), font=fs)
+    d.text((x0, y0 + h - 18), note, fill=(90, 90, 90), font=fs)
     # north arrow
     W, H = img.size
     ax, ay = W - 40, 30
@@ -166,11 +169,19 @@ def plan_png(session) -> bytes:
             centre = (float(cam.look_at[0]), float(cam.look_at[1]))
         except Exception:                                  # no answer from the browser: rasterise
             img = None
+    img_from_browser = img is not None
     if img is None:
         img, mpp, centre = rasterise(ref_df, pred_df, session.ship.L, session.ship.particulars.B, iv)
     else:
         _ticks(img, centre, mpp, session.plan.grid_step)
-    img = _overlay(img, names, mpp, note)
+    colors = None
+    if img_from_browser:        # the legend of what the browser drew (baseline, envelope segments)
+        entries = getattr(session.plan, "legend_entries", ())
+        pal = {"baseline": BASE_RGB, "prediction outside": OUTSIDE_RGB, "prediction": PRED_RGB}
+        if entries:
+            names = list(entries)
+            colors = [next((c for k, c in pal.items() if n.startswith(k)), REF_RGB) for n in names]
+    img = _overlay(img, names, mpp, note, colors)
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return buf.getvalue()

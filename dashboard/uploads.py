@@ -44,12 +44,17 @@ def _context():
         return _ctx
 
 
-def parse(path: str, h: float, rudder_sign: str, max_rows: int) -> Track:
-    """Load and check one uploaded file (in whatever process runs this)."""
+def parse(path: str, h: float, rudder_sign: str, max_rows: int, scale: float | None = None) -> Track:
+    """Load and check one uploaded file (in whatever process runs this).  scale: the model scale of
+    a shipid CSV that came without its sidecar (a sidecar, or a SIMMAN file, says its own)."""
+    from shipid.engine.io.shipid_csv import sidecar_path
     tr = load_track(path)
+    csv = str(path).lower().endswith(".csv")
+    if scale is not None and csv and not sidecar_path(path).exists() and tr.meta.scale != float(scale):
+        tr = Track(tr.data, replace(tr.meta, scale=float(scale)))
     if len(tr.data) > max_rows:
         raise InputError(f"{len(tr.data)} rows; the dashboard takes at most {max_rows} rows per track")
-    if rudder_sign == "port" and tr.meta.rudder_sign == "starboard" and str(path).lower().endswith(".csv"):
+    if rudder_sign == "port" and tr.meta.rudder_sign == "starboard" and csv and not sidecar_path(path).exists():
         df = tr.data.copy()
         df["delta_rad"] = -df["delta_rad"]
         tr = Track(df, replace(tr.meta, rudder_sign="port"))
@@ -68,7 +73,7 @@ def _vm_size() -> int:
     return 0
 
 
-def _child(conn, path, h, rudder_sign, max_rows, memory) -> None:
+def _child(conn, path, h, rudder_sign, max_rows, memory, scale=None) -> None:
     try:
         os.nice(10)
     except OSError:
@@ -81,7 +86,7 @@ def _child(conn, path, h, rudder_sign, max_rows, memory) -> None:
     except (ImportError, ValueError, OSError):
         pass
     try:
-        out = ("ok", parse(path, h, rudder_sign, max_rows))
+        out = ("ok", parse(path, h, rudder_sign, max_rows, scale))
     except InputError as e:
         out = ("input", str(e))
     except MemoryError:
@@ -96,14 +101,15 @@ def _child(conn, path, h, rudder_sign, max_rows, memory) -> None:
 
 
 def read_upload(path, h: float, rudder_sign: str = "starboard", *, timeout: float = 120.0,
-                memory: int = 2048 * MB, max_rows: int = 500_000) -> Track:
+                memory: int = 2048 * MB, max_rows: int = 500_000, scale: float | None = None) -> Track:
     """The track in the uploaded file at `path`; InputError for anything wrong with it
     (including taking longer than `timeout` seconds or more than `memory` bytes to read)."""
     ctx = _context()
     if not ctx:                                                    # pragma: no cover
-        return parse(str(path), h, rudder_sign, max_rows)
+        return parse(str(path), h, rudder_sign, max_rows, scale)
     recv, send = ctx.Pipe(duplex=False)
-    p = ctx.Process(target=_child, args=(send, str(path), float(h), rudder_sign, int(max_rows), int(memory)),
+    p = ctx.Process(target=_child, args=(send, str(path), float(h), rudder_sign, int(max_rows), int(memory),
+                                         None if scale is None else float(scale)),
                     name="shipid-upload-reader", daemon=True)
     started = False
     try:

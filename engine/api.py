@@ -25,7 +25,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .track import Track
 
 __all__ = ["load_ship", "read_track", "read_tracks", "write_track", "read_coefficients", "write_coefficients",
-           "simulate", "metrics", "fit", "predict", "replay", "validate", "measured_condition", "sample_tracks_dir"]
+           "simulate", "metrics", "fit", "predict", "replay", "validate", "measured_condition", "sample_tracks_dir",
+           "ship_from_fit", "write_ship_file"]
 
 
 def load_ship(spec: "str | Path | Ship") -> "Ship":
@@ -325,6 +326,112 @@ def validate(coefficients: "FitResult | str | Path", tracks, *, ship: "str | Shi
     tracks = [tracks] if isinstance(tracks, Track) else list(tracks)
     s = _ship_of(res, ship)
     return _validate(res, tracks, s, dt=dt, name=getattr(res, "set_name", ""))
+
+
+def refine(coefficients: "FitResult | str | Path", tracks, *, ship: "str | Ship | None" = None,
+           settings=None, progress=None, **options):
+    """Output-error refinement of a fitted set on measured tracks: the simulated motion (psi, r, v,
+    u), replaying the measured rudder and rps in segments restarted from the measured state
+    (multiple shooting), is fitted to the measurement, regularised towards the SVD solution; with the
+    rudder normal-force factor (and optionally others) as parameters.
+
+    Parameters
+    ----------
+    coefficients : FitResult or path
+        The SVD fit (normally of the same tracks).
+    tracks : Track or sequence of Track
+        Tracks with rudder and rps (the fit's tracks).
+    ship : str or Ship, optional
+        Default: the ship the set was fitted for.
+    settings : RefineSettings, optional
+        Or its fields as keywords: ``segment`` (s), ``weight`` (Tikhonov weight), ``factors``
+        (names from ``shipid.engine.factors.FACTORS``), ``max_iter``, ``check``.
+    progress : callable(fraction, text), optional
+
+    Returns
+    -------
+    RefineResult
+        ``.fit`` (the refined set if accepted, else the SVD set), ``.accepted``, ``.reason``,
+        ``.summary()``, ``.to_frame()`` (RMS per track and signal, before and after).
+
+    Examples
+    --------
+    >>> import shipid
+    >>> tracks = [t for t in shipid.read_tracks(shipid.sample_tracks_dir()) if "zigzag" in t.name]
+    >>> res = shipid.fit(tracks, terms="linear", h=1.0)
+    >>> out = shipid.refine(res, tracks[:2], factors=(), max_iter=5)
+    >>> out.cost_after <= out.cost_before
+    True
+    """
+    from dataclasses import replace
+
+    from .refine import RefineSettings
+    from .refine import refine as _refine
+    from .track import Track
+
+    res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
+    tracks = [tracks] if isinstance(tracks, Track) else list(tracks)
+    s = _ship_of(res, ship, tracks)
+    st = replace(settings or RefineSettings(), **options).validated()
+    return _refine(res, tracks, s, st, progress=progress)
+
+
+def ship_from_fit(coefficients: "FitResult | str | Path", ship: "str | Ship | None" = None, *,
+                  name: str | None = None) -> "Ship":
+    """The ship with its MMG hull derivatives and added masses replaced by a set fitted in the MMG form.
+
+    The ``mmg`` set's primed values are the hull derivatives of the MMG standard method (Yasukawa &
+    Yoshimura 2015 eqs. 9-11: ``XUU' = -R0'``, ``YvU' = Y'v``, ``(Yvvr/U)' = Y'vvr`` ...) and its added
+    masses ``Xudot' = -m'_x``, ``Yvdot' = -m'_y``, ``Nrdot' = -J'_z``; it is fitted with the MMG equations
+    of motion (eqs. 4-6), so the MMG model of the returned ship simulates exactly what the fitted set
+    predicts (docs/identification.md#mmg-form).
+
+    Parameters
+    ----------
+    coefficients : FitResult or path
+        A set in the MMG form (``terms="mmg"``, or a subset of its coefficients), fitted with the x_G
+        terms (the default); or its JSON file.
+    ship : str or Ship, optional
+        The ship it was fitted for (default: the one the set names).  Particulars, masses, propeller,
+        rudder and approach speed are kept.
+    name : str, optional
+        The new ship's name (default: the fitted ship's name, so the set's predictions and the ship
+        file's simulations can be compared directly).
+
+    Returns
+    -------
+    Ship
+        Coefficients the set does not hold are 0 (as in the fitted model).
+
+    Raises
+    ------
+    InputError
+        A set with a coefficient that has no MMG ship-file field (e.g. ``lar35``), a fit with the origin
+        at the CG (``xg=False``), a set fitted for another ship, or an added mass of the wrong sign.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> fit = shipid.fit(shipid.read_tracks(shipid.sample_tracks_dir()), terms="mmg", h=1.0)
+    >>> ident = shipid.ship_from_fit(fit)
+    >>> round(ident.hull.Y_v, 3), round(ident.hull.R0, 4)
+    (-0.315, 0.022)
+    """
+    from .regression.mmg_form import ship_from_fit as _sff
+
+    res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
+    return _sff(res, _ship_of(res, ship), name=name)
+
+
+def write_ship_file(coefficients: "FitResult | str | Path", path: "str | Path", *, ship: "str | Ship | None" = None,
+                    name: str | None = None, overwrite: bool = False) -> Path:
+    """Write `ship_from_fit` as a ship TOML file (with a comment header saying how it was identified)
+    that `load_ship` and ``shipid simulate --ship PATH`` read; atomic, and an existing file is only
+    replaced with ``overwrite=True``.  Parameters and errors as `ship_from_fit`."""
+    from .regression.mmg_form import write_ship_file as _write
+
+    res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
+    return _write(res, _ship_of(res, ship), path, overwrite=overwrite, name=name)
 
 
 def _ship_of(result, ship, tracks=()):

@@ -222,16 +222,40 @@ def cmd_fit(args):
     check_output(args.out, args.force)
     if args.csv:
         check_output(args.csv, args.force)
+    if args.ship_out:                       # refused before any work unless the set maps onto a ship file
+        from .regression.mmg_form import check_mappable
+
+        check_mappable(list(terms.names) + list(fixed or {}), f"--set {args.set}" + (" with --fix" if fixed else ""),
+                       xg=settings.xg)
+        check_output(args.ship_out, args.force)
     tracks = _load_tracks(args.tracks, args.format, args.mapping)
     ship = resolve_ship(args.ship, tracks, check=False)      # fit() checks the tracks against it
-    result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights, progress=_progress())
+    refined = None
+    if args.refine:
+        from .refine import RefineSettings, refine
+        from .regression.data import regression_data
+
+        refine_settings = settings_from(args, RefineSettings)
+        data = regression_data(tracks, ship, settings, weights)
+        result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights, data=data, progress=_progress())
+        refined = refine(result, tracks, ship, refine_settings, data=data, progress=_progress())
+        result = refined.fit
+    else:
+        result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights, progress=_progress())
     from .io.coeffile import to_csv, to_json
     from .io.output import write_files
 
     outputs = [(args.out, to_json(result) + "\n")] + ([(args.csv, to_csv(result))] if args.csv else [])
-    write_files(outputs, overwrite=args.force, flag="--force")      # both or neither
+    if args.ship_out:
+        from .regression.mmg_form import ship_file_text
+
+        outputs.append((args.ship_out, ship_file_text(result, ship)))
+    write_files(outputs, overwrite=args.force, flag="--force")      # all or none
     print(result.summary())
-    print(f"\nwrote {args.out}")
+    if refined is not None:
+        print("\n" + refined.summary())
+    print(f"\nwrote {args.out}" + (f" and {args.ship_out} (the ship file with the identified MMG hull)"
+                                   if args.ship_out else ""))
     return 0
 
 
@@ -373,15 +397,23 @@ def build_parser():
     f = sub.add_parser("fit", help="identify coefficients from tracks")
     f.add_argument("tracks", nargs="+", metavar="TRACK", help="track files and/or folders of tracks")
     f.add_argument("--ship", default=None, help="ship preset or TOML path (default: the tracks', else kvlcc2)")
-    f.add_argument("--set", default="lar35", help="preset (lar35, taylor3, linear), a file, or NAME,NAME,...")
+    f.add_argument("--set", default="lar35", help="preset (lar35, taylor3, linear, mmg), a file, or NAME,NAME,...")
     f.add_argument("--exclude", action="append", default=[], metavar="NAME", help="switch off coefficients")
     add_options(f, FitSettings)
+    f.add_argument("--refine", action="store_true",
+                   help="after the SVD fit, output-error refinement on the tracks (multiple shooting; "
+                        "docs/identification.md#output-error-refinement)")
+    from .refine import RefineSettings
+
+    add_options(f, RefineSettings)
     f.add_argument("--fix", metavar="COEFFS.json", help="sequential fit: fix coefficients of an earlier fit")
     f.add_argument("--fix-names", metavar="NAME,...", help="with --fix: only these coefficients")
     f.add_argument("--weights", metavar="W,W,...", help="row weight per track (default all 1)")
     _add_track_format_args(f)
     f.add_argument("--out", required=True, metavar="COEFFS.json")
     f.add_argument("--csv", metavar="COEFFS.csv", help="also export a CSV table")
+    f.add_argument("--ship-out", metavar="SHIP.toml", help="also write the ship file with the fitted MMG hull "
+                   "derivatives and added masses (only for a set in the MMG form: --set mmg)")
     f.add_argument("--force", action="store_true", help="overwrite existing output files")
     f.set_defaults(func=cmd_fit)
 

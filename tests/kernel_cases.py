@@ -27,6 +27,17 @@ def fitted(ship, stable=True):
                               ("N|r|r", -0.02 * q * L ** 2)))
 
 
+def fitted_mmg(ship):
+    """The ship's own MMG hull and added masses as a set in the MMG form (speed factors U, /U: the
+    mmg preset), made dimensional: the poly_hull path with factors 6 (U) and 7 (1/U)."""
+    from shipid.engine.regression.mmg_form import mmg_form_equivalent
+    from shipid.engine.regression.terms import dimensional_value
+
+    p = ship.particulars
+    return FittedModel(ship, tuple((n, dimensional_value(n, v, p.rho, p.L_pp, p.d, ship.approach_speed))
+                                   for n, v in mmg_form_equivalent(ship).items()))
+
+
 def cases():
     """name -> SimResult for every manoeuvre type, both models, both integrators, both ships."""
     out = {}
@@ -39,6 +50,8 @@ def cases():
             for which, model in (("mmg", MMGModel(ship)), ("fit", fitted(ship))):
                 for method in ("rk4", "euler") if mname in ("turn35s", "zz10") else ("rk4",):
                     out[f"{sname}/{mname}/{which}/{method}"] = simulate(ship, man, model=model, method=method, dt=dt)
+        for mname in ("turn35s", "zz20p"):      # the MMG form: U and 1/U factors, MMG coupling terms
+            out[f"{sname}/{mname}/mmgform/rk4"] = simulate(ship, mans[mname], model=fitted_mmg(ship), dt=dt)
         ref = simulate(ship, ZigZag(20), dt=dt).track.data
         for rl in (False, True):
             sched = Schedule(tuple(ref[C.T]), tuple(ref[C.DELTA]), tuple(ref[C.N_PROP]), rate_limited=rl)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import io
 import json
+import math
 import socket
 
 import numpy as np
@@ -357,3 +358,297 @@ def test_upload_simman_hsva_file(session):
     n2 = session.add_upload(hsva.name, hsva.read_bytes())
     assert n2 is not None and session.tracks[n2].meta.manoeuvre == "zigzag"
     assert n2 in session.tracks and len(session.tracks[n2].data) > 100
+
+
+# ---------------------------------------------------------------------------------- issue 13
+
+def test_weakest_directions_always_shown_each_combination_once(session):
+    """At the default threshold nothing is discarded, yet the SVD tab lists the 3 weakest
+    directions of every equation with sigma/sigma_max, each combination written once; lowering
+    the rank flags the discarded ones."""
+    from shipid.dashboard.pipeline import WEAK_K
+    md = session.figures["unresolved"]
+    r = session.result
+    assert all(e.rank == len(e.names) for e in r.fit.equations)
+    for eq in "XYN":
+        assert md.count(f"**{eq}** σ") == WEAK_K
+    smallest = {e.equation: e.singular_values[-1] / e.singular_values[0] for e in r.fit.equations}
+    weak = {d.equation: d for d in r.weak if d.index == d.n}
+    for eq, rel in smallest.items():                     # the weakest is the fit's smallest singular value
+        assert weak[eq].rel == pytest.approx(rel, rel=1e-4)
+        assert F._sci(weak[eq].rel) in md
+    assert "⚠" not in md and "None is below the threshold" in md
+    for line in md.splitlines()[1:]:
+        if line.startswith("- "):
+            comb = line.split(": ", 1)[1]
+            first = comb.split(" ")[-1]
+            assert line.count(first) == 1, line          # the combination once, not twice
+    session.controls.truncation.value = "rank"
+    assert session.wait_idle(10)
+    session.controls.rank["N"].value = 9
+    assert session.wait_idle(10)
+    md = session.figures["unresolved"]
+    assert md.count("**N** σ") == 4 and md.count("⚠ discarded by the chosen rank") == 4
+    assert md.count("**X** σ") == WEAK_K
+
+
+def test_reference_error_column_is_not_comparable_for_lar35(session):
+    """lar35 has terms without an MMG counterpart: no per-coefficient error (no red +563 %), the
+    column says 'not comparable' and the hull force is compared with the MMG hull force on the
+    fitted data instead; a set that maps 1:1 gets its coefficient errors."""
+    html = session.figures["coefficients"]
+    assert "not comparable" in html and "class='sid-bad'" not in html and " %</span>" not in html
+    rf = dict((eq, (d, ref)) for eq, d, ref in session.result.reference_forces)
+    assert set(rf) == {"X", "Y", "N"}
+    for eq, (d, ref) in rf.items():                      # a near-perfect fit of clean MMG data
+        assert 0 < d < 0.15 * ref, (eq, d, ref)
+    assert "RMS difference" in session.figures["reference_forces"]
+    # a 1:1 set: taylor3 without its terms that have no MMG counterpart
+    from shipid.engine.regression import reference_primed
+    session.controls.preset.value = "taylor3"
+    assert session.wait_idle(10)
+    ref = reference_primed(session.ship, session.settings.terms)
+    for name, box in session.controls.coef_boxes.items():
+        if ref.get(name) is None:
+            box.value = False
+    assert session.wait_idle(10)
+    html = session.figures["coefficients"]
+    assert "not comparable" not in html and " %</span>" in html
+    assert session.result.reference_forces == () and session.figures["reference_forces"] == ""
+
+
+def test_plan_view_readable_on_a_long_narrow_track():
+    """A 12 km straight run north: ship symbols enlarged (noted), contours that do not overlap,
+    at least MIN_TICKS labels along the narrow east axis too."""
+    import pandas as pd
+
+    from shipid.engine.ship import load_ship
+    ship = load_ship("kvlcc2")
+    t = np.arange(0.0, 1500.0, 1.0)
+    df = pd.DataFrame({"t_s": t, "x_m": 8.0 * t, "y_m": 60.0 * np.sin(t / 80.0), "psi_rad": 0.0 * t})
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        pv = S.PlanView(server.scene, ship, prefix="/t")
+        pv.update(df, df, 10.0, "ref", "pred")
+        assert pv.symbol_k > 1                                # L = 320 m on a 12 km track
+        assert pv.symbol_k * ship.L >= S.SYMBOL_FRACTION * 12_000 - 1e-6
+        iv = pv.intervals["ref"]
+        assert iv > 10.0 and 8.0 * iv >= pv.symbol_k * ship.L    # contours do not overlap
+        east, north = pv.ticks
+        assert len(east) >= S.MIN_TICKS and len(north) >= S.MIN_TICKS
+        assert pv.tick_steps[0] < pv.tick_steps[1]           # the narrow east axis: finer labels
+        # north arrow and scale bar follow the camera; hidden in 3-D
+        pv.set_view((0.0, 6000.0, 0.0), 20_000.0, S.FOV, 0.8)
+        ov = pv.overlay
+        assert ov["visible"] and ov["scale_m"] in (500, 1000, 2000)
+        assert ov["bar"][2] - ov["bar"][0] == ov["scale_m"]
+        pv.set_view((0.0, 6000.0, 0.0), 20_000.0, S.FOV, 0.8, plan=False)
+        assert not pv.overlay["visible"]
+    finally:
+        server.stop()
+
+
+def test_view_is_plan_and_snap_geometry():
+    assert S.view_is_plan((0.0, 1.0, 0.0, 0.0))                   # looking down, north up
+    tilt = math.radians(10)
+    # the nadir camera (0, 1, 0, 0) rotated by 10 deg about scene X (a tilt): no longer a plan view
+    w = (-math.sin(tilt / 2), math.cos(tilt / 2), 0.0, 0.0)
+    assert not S.view_is_plan(w)
+    assert S.view_is_plan((-math.sin(0.01), math.cos(0.01), 0.0, 0.0))   # 1.1 deg: within tolerance
+    assert not S.view_is_plan((0.0, 0.0, 1.0, 0.0))               # looking down, south up
+    pos, look = S.plan_pose((10.0, 20.0, 0.0), 1000.0)
+    assert pos[2] == pytest.approx(1000.0) and pos[0] == 10.0 and pos[1] < 20.0
+
+
+def test_envelope_excursions_coloured_in_the_plan_view(session):
+    """Fitted to zig-zags only, the 35 deg turning circle leaves the fit's envelope (rudder, drift):
+    those segments of the predicted track are over-drawn and named in the legend; with the turning
+    circle in the fit they are gone."""
+    c = session.controls
+    assert session.result.excursions == () and not session.plan.excursions
+    assert not any("envelope" in e for e in session.plan.legend_entries)
+    for name in ("acceleration", "turning_35_starboard"):
+        c.track_boxes[name].value = False
+    assert session.wait_idle(20)
+    r = session.result
+    assert r.excursions and "rudder_deg" in r.excursions[0].quantities
+    assert session.plan.excursions == tuple((e.t_start, e.t_end) for e in r.excursions)
+    assert any("outside the fitted envelope" in e for e in session.plan.legend_entries)
+    assert "outside the fitted envelope" in c.legend.content
+    c.track_boxes["turning_35_starboard"].value = True
+    assert session.wait_idle(20)
+    assert session.result.excursions == () and session.plan.excursions == ()
+    assert "outside" not in c.legend.content
+
+
+def test_failed_fit_leaves_no_prediction_in_the_legend(session):
+    c = session.controls
+    assert "prediction" in c.legend.content and "prediction — fitted set" in session.plan.legend_entries
+    for eq in "XYN":
+        c.set_all(eq, False)
+    assert session.wait_idle(10)
+    assert session.result.fit is None and session.plan.pred_df is None
+    assert "prediction — fitted set" not in session.plan.legend_entries
+    assert "prediction" not in c.legend.content
+    c.set_all("X", True)
+    c.set_all("Y", True)
+    c.set_all("N", True)
+    assert session.wait_idle(10)
+    assert "prediction — fitted set" in session.plan.legend_entries
+
+
+def test_baseline_pin_and_compare(session):
+    """Pin the fit, change it: the Baseline tab compares coefficients, singular values and IMO
+    figures; the plan view overlays the baseline's prediction; clearing removes both."""
+    s = session
+    assert "No baseline" in s.figures["baseline"]
+    s.pin_baseline()
+    assert s.wait_idle(10)
+    assert s.baseline is not None and s.plan.base_df is not None
+    assert "0 of 35 coefficients differ" in s.figures["baseline"]
+    base_td = s.result.metrics_pred["tactical_diameter_L"]
+    s.controls.coef_boxes["Yrrr"].value = False
+    s.controls.coef_boxes["Nrrr"].value = False
+    assert s.wait_idle(10)
+    html = s.figures["baseline"]
+    assert "off now" in html and "coefficients differ" in html and "0 of 35" not in html
+    assert "<th>Baseline</th><th>Current</th>" in html and "κ baseline" in html
+    assert f"{base_td:.4g}" in html                      # the baseline's tactical diameter
+    assert any(e.startswith("baseline") for e in s.plan.legend_entries) and "baseline" in s.controls.legend.content
+    # the baseline follows the manoeuvre
+    s.controls.manoeuvre.value = "Zig-zag 10°/10° starboard"
+    assert s.wait_idle(10)
+    assert "Overshoot 1" in s.figures["baseline"] and s.plan.base_df is not None
+    rep = __import__("shipid.dashboard.report", fromlist=["x"]).build_report(s)
+    assert "Baseline vs current" in rep
+    s.clear_baseline()
+    assert s.wait_idle(10)
+    assert s.plan.base_df is None and "No baseline" in s.figures["baseline"]
+    assert not any(e.startswith("baseline") for e in s.plan.legend_entries)
+
+
+def test_force_summary_sorted_and_largest_n_in_the_report(session, monkeypatch):
+    from shipid.dashboard import report
+    fig = session.figures["forces_summary"]
+    bars = {t.name: t for t in fig.data}
+    assert set(bars) == {"X", "Y", "N"} and len(bars["X"].x) == 9 and len(bars["Y"].x) == 13
+    for t in bars.values():
+        assert list(t.x) == sorted(t.x)                   # largest at the top (plotly draws bottom-up)
+    ranking = F.contribution_ranking(session.result.forces, "Y")
+    assert ranking[0][1] >= ranking[-1][1] and t.type == "bar"
+    html = report.build_report(session)
+    assert "largest contributions per equation" not in html
+    session.panel.top.value = True
+    assert session.wait_idle(10)
+    assert all(len(t.x) == 8 for t in session.figures["forces_summary"].data if t.name != "X")
+    made = []
+    real = F.forces_figure
+
+    def spy(*a, **kw):
+        fig = real(*a, **kw)
+        made.append(len(fig.data))
+        return fig
+    monkeypatch.setattr(report.F, "forces_figure", spy)
+    html = report.build_report(session)
+    assert "the 8 largest contributions per equation" in html
+    assert made == [8 + 3, 8 + 3, 8 + 3]                  # X has 9 terms: 8 of them; Y, N: 8 of 13
+    assert html.count("RMS contribution per coefficient") == 1
+
+
+# ---------------------------------------------------------------------------------- refinement, hand tuning
+
+def test_refinement_replaces_the_fit_until_the_fit_settings_change(session):
+    svd = session.result.fit
+    td_svd = session.result.metrics_pred["tactical_diameter_L"]
+    job = session.start_refine()
+    assert job is not None and session.wait_refine(60) and job.state == "done"
+    assert session.wait_idle(10)
+    r = session.result
+    assert r.refine is not None and r.refine.result.accepted and r.svd_fit is svd
+    assert r.fit is r.refine.result.fit and r.fit is not svd and r.fit.factors
+    assert r.metrics_pred["tactical_diameter_L"] != td_svd                  # predictions use the refined set
+    assert "Refined set" in session.figures["set_banner"]
+    html = session.figures["refinement"]
+    assert "sid-refine" in html and all(n in html for n in r.settings.tracks)
+    assert session.controls.refine_md.content.startswith("✔")
+    # a change that is not a fit setting keeps it, a fit setting drops it
+    session.controls.manoeuvre.value = "Zig-zag 10°/10° starboard"
+    assert session.wait_idle(10) and session.result.refine is not None
+    from shipid.dashboard import report
+    assert "Refinement</h2>" in report.build_report(session)
+    session.controls.h.value = 1.5
+    assert session.wait_idle(20)
+    assert session.refined is None and session.result.refine is None and session.result.fit is session.result.svd_fit
+    assert ("Refined set discarded" in [t for t, _ in session.notifications])
+
+
+def test_rejected_refinement_keeps_the_svd_set_and_says_why(session):
+    from dataclasses import replace
+
+    from shipid.engine.refine import refine
+
+    def rejected(fit, tracks, ship, settings, data, progress):
+        res = refine(fit, tracks, ship, settings=settings, data=data, progress=progress)
+        return replace(res, fit=fit, accepted=False, status="rejected",
+                       reason="standard manoeuvre(s) diverge with the refined set: 35 deg turn to port")
+    session.refine_fn = rejected
+    svd = session.result.fit
+    session.start_refine()
+    assert session.wait_refine(60) and session.wait_idle(10)
+    r = session.result
+    assert r.fit is svd and r.refine is not None and not r.refine.result.accepted
+    title, body = next((t, b) for t, b in reversed(session.notifications) if t.startswith("Refinement"))
+    assert title == "Refinement rejected" and "35 deg turn to port" in body and "SVD set is kept" in body
+    assert "rejected" in session.figures["refinement"] and "35 deg turn to port" in session.figures["set_banner"]
+
+
+def test_a_fit_setting_change_cancels_a_running_refinement(session):
+    import time
+
+    from shipid.engine.refine import refine
+
+    def slow(fit, tracks, ship, settings, data, progress):
+        def p(f, t):
+            progress(f, t)
+            time.sleep(0.5)
+            progress(f, t)
+        return refine(fit, tracks, ship, settings=settings, data=data, progress=p)
+    session.refine_fn = slow
+    job = session.start_refine()
+    end = time.monotonic() + 20
+    while job.state != "running" and time.monotonic() < end:
+        time.sleep(0.02)
+    session.controls.coef_boxes["Xuu"].value = False
+    assert session.wait_refine(10) and job.state == "cancelled" and "fit settings changed" in job.text
+    assert session.wait_idle(10) and session.refined is None and "Xuu" not in session.result.fit.names
+
+
+def test_hand_tuning_rescales_records_provenance_and_marks_the_report(session):
+    from shipid.dashboard import report
+
+    r0 = session.result
+    td0 = r0.metrics_pred["tactical_diameter_L"]
+    nur = dict(r0.fit.coefficients)["Nur"]
+    session.controls.scale_sliders["Nur"].value = 1.3
+    assert session.wait_idle(10)
+    r = session.result
+    assert r.settings.scales == (("Nur", 1.3),) and r.svd_fit is r0.svd_fit      # no refit
+    assert dict(r.fit.coefficients)["Nur"] == pytest.approx(1.3 * nur)
+    assert r.metrics_pred["tactical_diameter_L"] != pytest.approx(td0, rel=1e-3)
+    assert "Hand-tuned" in session.figures["set_banner"] and session.controls.scale_resets["Nur"].visible
+    html = report.build_report(session)
+    assert "hand-tuned set" in html and "Nur x1.30" in html
+    session.export("json")
+    doc = json.loads(session.downloads[-1][1])
+    ht = doc["provenance"]["hand_tuned"]
+    assert ht["changes"][0]["coefficient"] == "Nur" and ht["changes"][0]["factor"] == 1.3
+    assert ht["history"][-1]["to"] == 1.3 and doc["coefficients"]["Nur"] == pytest.approx(1.3 * nur)
+    assert dict(from_dict(doc).coefficients)["Nur"] == pytest.approx(1.3 * nur)      # reloadable
+    session.controls.scale_sliders["Yur"].value = 0.8
+    session.reset_scales(["Nur"])
+    assert session.wait_idle(10) and session.settings.scales == (("Yur", 0.8),)
+    assert float(session.controls.scale_sliders["Nur"].value) == 1.0
+    session.reset_scales()
+    assert session.wait_idle(10) and not session.settings.scales
+    assert session.result.fit is session.result.svd_fit
+    assert session.result.metrics_pred["tactical_diameter_L"] == pytest.approx(td0)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from urllib.parse import urlparse
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.browser
@@ -155,15 +156,17 @@ def test_upload_limit_in_headless_chromium(browser, served, tmp_path):
         small = write_track(tr, tmp_path / "browser_trial.csv")
         (tmp_path / "browser_trial.meta.json").unlink(missing_ok=True)
         file_input.set_input_files(str(small))
-        page.get_by_label("browser_trial", exact=True).wait_for(timeout=30_000)
+        from shipid.dashboard.controls import track_label
+        page.get_by_label(track_label("browser_trial"), exact=True).wait_for(timeout=30_000)
         page.get_by_text("Track loaded").first.wait_for(timeout=5_000)
     finally:
         ctx.close()
 
 
 def test_typing_a_number_through_out_of_range_prefixes(browser, served):
-    """Typing 0.05 into 'h (s)' (minimum 0.01) sends 0 on the way: the server refuses it (a
-    notification) without resetting the field under the typist's fingers, and takes 0.05."""
+    """Typing 0.5 into 'h (s)' (minimum 0.01) sends 0 on the way: the server keeps the fit at the
+    last good h and says nothing while the typist goes on (no error on the '0'); it takes 0.5.
+    A 0 left standing is reported once the typing pauses."""
     url, dash = served
     ctx = browser.new_context(viewport={"width": 1600, "height": 900})
     page = ctx.new_page()
@@ -179,12 +182,439 @@ def test_typing_a_number_through_out_of_range_prefixes(browser, served):
         page.get_by_role("tab", name="Numerics").click()
         field = page.get_by_label("h (s)", exact=True)
         field.fill("")
-        field.press_sequentially("0.05", delay=120)
+        field.press_sequentially("0.5", delay=120)
         end = time.monotonic() + 10
-        while session.settings.h != 0.05 and time.monotonic() < end:
+        while session.settings.h != 0.5 and time.monotonic() < end:
             time.sleep(0.05)
-        assert session.settings.h == 0.05 and field.input_value() == "0.05"
+        assert session.settings.h == 0.5 and field.input_value() == "0.5"
         assert session.rejections.count.get("h (s)", 0) >= 1               # the 0 on the way
+        time.sleep(session.rejections.TYPING_PAUSE + 1.0)
+        assert not [b for t, b in session.notifications if t == "Value rejected" and b.startswith("h (s)")]
+        # a 0 that stays is an error (after the pause), the fit keeps h = 0.5
+        field.fill("")
+        field.press_sequentially("0", delay=120)
         page.get_by_text("is outside 0.01").first.wait_for(timeout=5_000)
+        assert session.settings.h == 0.5
+    finally:
+        ctx.close()
+
+
+def test_small_items_controls_order_and_track_names(browser, served, tmp_path):
+    """Preset and x_G sit above the coefficient checkboxes; track names wrap only at '_' / '-'."""
+    from shipid.dashboard.controls import track_label
+
+    ctx, page, session = _open(browser, served, 1400, 900)
+    try:
+        # track names: every line break of a wrapped label is right after '_' or '-'
+        breaks = page.evaluate("""(label) => {
+          const lab = [...document.querySelectorAll('label')].find(l => l.textContent === label);
+          const node = lab.firstChild; const r = document.createRange(); const out = []; let y = null;
+          for (let i = 0; i < node.length; i++) {
+            r.setStart(node, i); r.setEnd(node, i + 1);
+            const rect = r.getBoundingClientRect();
+            if (rect.width === 0) continue;
+            if (y !== null && rect.top > y + 2) out.push(node.textContent.slice(0, i));
+            y = rect.top;
+          }
+          return out; }""", track_label("zigzag_10_10_starboard"))
+        for b in breaks:
+            assert b.rstrip("\u200b")[-1] in "_-", breaks
+        page.screenshot(path=str(tmp_path / "data_tab.png"))
+        page.get_by_role("tab", name="Model").click()
+        y_preset = page.get_by_text("Preset", exact=True).first.bounding_box()["y"]
+        y_xg = page.get_by_text("x_G terms", exact=True).first.bounding_box()["y"]
+        y_folder = page.get_by_text("X — surge force (9)").first.bounding_box()["y"]
+        assert y_preset < y_xg < y_folder
+        page.screenshot(path=str(tmp_path / "model_tab.png"))
+    finally:
+        ctx.close()
+
+
+def test_baseline_envelope_and_force_summary(browser, served, tmp_path):
+    """'Pin as baseline' in the browser: a changed fit is compared in the Baseline tab and the
+    baseline's prediction is drawn (violet); a fit to zig-zags only colours the turning circle's
+    segments outside the envelope (crimson); the Forces tab holds the sorted RMS bar chart."""
+    from PIL import Image
+
+    from shipid.dashboard.scene import BASE_RGB, OUTSIDE_RGB
+
+    def count(path, rgb):
+        a = np.asarray(Image.open(path).convert("RGB"), int)
+        return int((np.abs(a - np.array(rgb)).sum(axis=2) < 40).sum())
+
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        page.screenshot(path=str(tmp_path / "before_baseline.png"))
+        assert count(tmp_path / "before_baseline.png", BASE_RGB) < 50
+        assert count(tmp_path / "before_baseline.png", OUTSIDE_RGB) < 50
+        page.get_by_role("button", name="Pin as baseline").click()
+        end = time.monotonic() + 10
+        while session.baseline is None and time.monotonic() < end:
+            time.sleep(0.05)
+        assert session.baseline is not None
+        page.get_by_role("tab", name="Model").click()
+        for name in ("Yrrr", "Nrrr"):
+            page.get_by_label(name, exact=True).click()
+            time.sleep(0.3)
+        page.get_by_role("tab", name="Baseline").click()
+        page.get_by_text("off now").first.wait_for(timeout=15_000)
+        assert session.wait_idle(10)
+        time.sleep(1.0)
+        page.screenshot(path=str(tmp_path / "baseline.png"))
+        assert count(tmp_path / "baseline.png", BASE_RGB) > 200           # the violet baseline track
+        # fit to zig-zags only: the turning circle leaves the envelope
+        page.get_by_role("tab", name="Data").click()
+        from shipid.dashboard.controls import track_label
+        for name in ("acceleration", "turning_35_starboard"):
+            page.get_by_label(track_label(name), exact=True).click()
+            time.sleep(0.3)
+        end = time.monotonic() + 20
+        while not session.plan.excursions and time.monotonic() < end:
+            time.sleep(0.1)
+        assert session.plan.excursions
+        time.sleep(1.5)
+        page.screenshot(path=str(tmp_path / "envelope.png"))
+        assert count(tmp_path / "envelope.png", OUTSIDE_RGB) > 300
+        # the plan-view PNG names them too (legend drawn on the browser's render)
+        page.get_by_role("tab", name="Export").click()
+        with page.expect_download(timeout=30_000) as dl:
+            page.get_by_role("button", name="Plan view (PNG)").click()
+        png = tmp_path / "plan_view_export.png"
+        dl.value.save_as(png)
+        assert count(png, OUTSIDE_RGB) > 100 and count(png, BASE_RGB) > 100
+        page.get_by_role("tab", name="Forces").click()
+        summary = """() => {
+          const gd = [...document.querySelectorAll('.js-plotly-plot')].find(
+              g => g.layout && g.layout.title && String(g.layout.title.text).startsWith('RMS contribution'));
+          if (!gd || !gd._fullData) return null;
+          return gd._fullData.filter(t => t.type === 'bar').map(t => [t.name, Array.from(t.x)]); }"""
+        page.wait_for_function(f"({summary})() !== null", timeout=15_000)
+        bars = dict(page.evaluate(summary))
+        assert set(bars) == {"X", "Y", "N"}
+        for v in bars.values():
+            assert v == sorted(v) and len(v) >= 7
+        page.screenshot(path=str(tmp_path / "forces_tab.png"))
+    finally:
+        ctx.close()
+
+
+# ---------------------------------------------------------------------------------- issue 13
+
+CANVAS_JS = """() => {
+  const cs = [...document.querySelectorAll('canvas')].map(c => c.getBoundingClientRect())
+      .filter(r => r.width > 0 && r.height > 0);
+  if (!cs.length) return null;
+  const r = cs.reduce((a, b) => (a.width * a.height >= b.width * b.height ? a : b));
+  return [r.left, r.top, r.width, r.height];
+}"""
+
+
+def _open(browser, served, width, height, shots=None):
+    """A new page on the dashboard and its session, after the first fit and camera fit."""
+    url, dash = served
+    ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True)
+    page = ctx.new_page()
+    before = set(dash.sessions)
+    page.goto(url)
+    page.get_by_text("Tracks merged into the fit").first.wait_for(state="attached", timeout=30_000)
+    end = time.monotonic() + 15
+    while not (set(dash.sessions) - before) and time.monotonic() < end:
+        time.sleep(0.05)
+    session = dash.sessions[next(iter(set(dash.sessions) - before))]
+    assert session.wait_idle(60)                  # the first fit of the module may compile the simulator
+    end = time.monotonic() + 15
+    while session._fitted_pose is None and time.monotonic() < end:
+        time.sleep(0.05)
+    time.sleep(2.0)                        # the camera fit's check and the canvas settling
+    return ctx, page, session
+
+
+def _canvas_png(page, path):
+    x, y, w, h = page.evaluate(CANVAS_JS)
+    page.screenshot(path=str(path), clip={"x": x, "y": y, "width": w, "height": h})
+    from PIL import Image
+    return np.asarray(Image.open(path).convert("L"), float)
+
+
+def _blocks(a, k=8):
+    """Mean grey level of k x k pixel blocks (a one-pixel shift of the rendering is not a change)."""
+    h, w = (a.shape[0] // k) * k, (a.shape[1] // k) * k
+    return a[:h, :w].reshape(h // k, k, w // k, k).mean(axis=(1, 3))
+
+
+def _stable_canvas(page, path, seconds=15.0):
+    """The canvas once it stops changing (the scene fades in after loading)."""
+    last = _canvas_png(page, path)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        time.sleep(0.5)
+        now = _canvas_png(page, path)
+        if now.shape == last.shape and np.mean(np.abs(now - last)) < 0.5:
+            return now
+        last = now
+    return last
+
+
+def _settle(session, seconds=8.0):
+    """Wait until the browser's camera reports the same pose twice 0.4 s apart."""
+    end = time.monotonic() + seconds
+    last = None
+    while time.monotonic() < end:
+        cam = session.client.camera
+        now = tuple(round(float(v), 3) for v in (*cam.position, *cam.wxyz))
+        if now == last:
+            return
+        last = now
+        time.sleep(0.4)
+
+
+def test_plan_view_stays_top_down_under_a_drag(browser, served, tmp_path):
+    """An ordinary (left-button) drag on the canvas leaves the camera looking straight down,
+    north up; the picture is the one before the drag.  With '3D view' on, the same drag tilts it;
+    switching it off returns to the plan.  The live north arrow and scale bar are on screen."""
+    from shipid.dashboard.scene import view_is_plan
+
+    ctx, page, session = _open(browser, served, 1400, 900)
+    try:
+        cam = session.client.camera
+        assert view_is_plan(cam.wxyz)
+        before = _stable_canvas(page, tmp_path / "plan_before_drag.png")
+        x, y, w, h = page.evaluate(CANVAS_JS)
+        cx, cy = x + w / 2, y + h / 2
+
+        def drag():
+            page.mouse.move(cx, cy)
+            page.mouse.down()
+            for k in range(1, 16):
+                page.mouse.move(cx + 12 * k, cy + 10 * k)
+                time.sleep(0.03)
+            page.mouse.up()
+
+        snaps = session.snaps
+        drag()
+        time.sleep(0.5)
+        _settle(session)
+        assert session.snaps > snaps, "the drag did not rotate the camera at all (test not exercising it)"
+        assert view_is_plan(session.client.camera.wxyz), session.client.camera.wxyz
+        after = _stable_canvas(page, tmp_path / "plan_after_drag.png")
+        assert after.shape == before.shape
+        same = np.mean(np.abs(_blocks(after) - _blocks(before)))
+        assert same < 2.0, same               # grey levels of 8 px blocks: the same picture
+
+        # the live north arrow and scale bar: dark pixels where the camera puts them
+        ov = session.plan.overlay
+        assert ov["visible"] and ov["scale_m"] > 0
+        cam = session.client.camera
+        lx, ly = float(cam.look_at[0]), float(cam.look_at[1])
+        vw, vh = ov["view_m"]
+        ph, pw = after.shape
+
+        def px(e, n):
+            return int(round(pw / 2 + (e - lx) / vw * pw)), int(round(ph / 2 - (n - ly) / vh * ph))
+        ax, ay = px(*ov["arrow"])
+        assert after[ay - 4:ay + 5, ax - 3:ax + 4].mean() < 110, "no north arrow where it should be"
+        x0, yb = px(ov["bar"][0], ov["bar"][1])
+        x1, _ = px(ov["bar"][2], ov["bar"][3])
+        assert x1 - x0 > 40
+        row = after[yb - 3:yb + 4, x0 + 3:x1 - 3].min(axis=0)
+        assert np.mean(row < 90) > 0.9, "no scale bar where it should be"
+
+        # 3D view on: the same drag tilts the camera
+        page.get_by_text("3D view (allow tilting)").click()
+        end = time.monotonic() + 5
+        while not session.view["3d"] and time.monotonic() < end:
+            time.sleep(0.05)
+        assert session.view["3d"]
+        drag()
+        time.sleep(0.5)
+        _settle(session)
+        assert not view_is_plan(session.client.camera.wxyz)
+        tilted = _stable_canvas(page, tmp_path / "plan_3d_tilted.png")
+        moved = np.mean(np.abs(_blocks(tilted) - _blocks(before)))
+        assert moved > max(2.0, 2 * same), (moved, same)     # the picture comparison can tell
+        page.get_by_text("3D view (allow tilting)").click()
+        time.sleep(0.5)
+        _settle(session)
+        assert not session.view["3d"] and view_is_plan(session.client.camera.wxyz)
+    finally:
+        ctx.close()
+
+
+def test_layout_at_1000x700_keeps_half_the_width_for_the_plan(browser, served, tmp_path):
+    """At 1000 x 700 the docks shrink / minimise: the 3-D canvas is at least half the window wide,
+    and the controls are still usable (a coefficient toggle refits)."""
+    ctx, page, session = _open(browser, served, 1000, 700)
+    try:
+        x, y, w, h = page.evaluate(CANVAS_JS)
+        page.screenshot(path=str(tmp_path / "dashboard_1000x700.png"))
+        assert w >= 500, f"plan view only {w:.0f} px of 1000 (layout {session.layout}, window {session._window_w})"
+        assert h >= 400
+        assert session.layout is not None and session.layout[2]          # results panel minimised
+        page.get_by_role("tab", name="Model").click()
+        box = page.get_by_label("Xuu", exact=True)
+        box.click()
+        end = time.monotonic() + 10
+        while "Xuu" in session.settings.terms and time.monotonic() < end:
+            time.sleep(0.05)
+        assert "Xuu" not in session.settings.terms
+        # the window made wider: the results panel opens again, the plan keeps half the width
+        page.set_viewport_size({"width": 1700, "height": 1000})
+        end = time.monotonic() + 15
+        while (session.layout is None or session.layout[2]) and time.monotonic() < end:
+            time.sleep(0.1)
+        assert session.layout is not None and not session.layout[2], session.layout
+        time.sleep(1.5)
+        x, y, w, h = page.evaluate(CANVAS_JS)
+        assert w >= 0.5 * 1700 - 10, (w, session.layout)
+        page.screenshot(path=str(tmp_path / "dashboard_1700x1000.png"))
+    finally:
+        ctx.close()
+
+
+# ---------------------------------------------------------------------------------- refinement, hand tuning
+
+def _slowed(session, delay):
+    """The engine's refinement with each progress report held `delay` s (real work, slower), so a
+    browser can watch it and cancel it."""
+    from shipid.engine.refine import refine
+
+    def fn(fit, tracks, ship, settings, data, progress):
+        def slow(f, text):
+            progress(f, text)            # raises when cancelled (before the pause)
+            time.sleep(delay)
+            progress(f, text)
+        return refine(fit, tracks, ship, settings=settings, data=data, progress=slow)
+    session.refine_fn = fn
+
+
+PROGRESS_JS = """() => { const b = document.querySelector('[role=progressbar]');
+  return b ? Number(b.getAttribute('aria-valuenow')) : null; }"""
+
+
+def test_refine_in_the_browser_shows_progress_and_the_before_after_table(browser, served, tmp_path):
+    """Click 'Refine (output error)': a progress bar and text while it runs in the background (a
+    manoeuvre change meanwhile is served within the latency target), then the refined set is used:
+    the coefficient table says so and the Refinement tab holds the before/after RMS per track."""
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        _slowed(session, 0.25)
+        svd = session.result.fit
+        page.get_by_role("button", name="Refine (output error)").click()
+        page.get_by_text("Refining").first.wait_for(timeout=15_000)
+        page.get_by_role("button", name="Cancel refinement").wait_for(timeout=5_000)
+        end = time.monotonic() + 10
+        seen = []
+        while time.monotonic() < end and session.refine_job.active:
+            v = page.evaluate(PROGRESS_JS)
+            if v is not None:
+                seen.append(v)
+            if any(x > 0 for x in seen):
+                break
+            time.sleep(0.1)
+        assert any(x > 0 for x in seen), seen
+        page.screenshot(path=str(tmp_path / "refine_progress.png"))
+        # the GUI keeps working: another manoeuvre is predicted meanwhile, within the target
+        n = len(session.latencies)
+        session.controls.manoeuvre.value = "Zig-zag 20°/20° starboard"
+        assert session.wait_idle(10)
+        assert session.refine_job.active, "the refinement ended too early for this check"
+        assert session.result.settings.manoeuvre == "std:zigzag_20_20_starboard"
+        assert len(session.latencies) > n and session.latencies[-1] < 0.5, session.latencies[-1]
+        assert session.wait_refine(60)
+        page.get_by_text("Refinement accepted").first.wait_for(timeout=15_000)
+        assert session.wait_idle(10)
+        r = session.result
+        assert r.refine is not None and r.refine.result.accepted
+        assert r.fit is not svd and r.svd_fit is svd and dict(r.fit.provenance)["refine"]
+        page.get_by_text("Refined set in use").first.wait_for(timeout=5_000)
+        page.get_by_role("tab", name="Refinement").click()
+        table = page.locator("table.sid-refine")
+        table.wait_for(timeout=10_000)
+        text = table.inner_text()
+        for name in r.settings.tracks:
+            assert name in text
+        assert "psi (deg)" in text and "before" in text and "after" in text
+        page.get_by_role("tab", name="Coefficients").click()
+        page.get_by_text("Refined set").first.wait_for(timeout=5_000)
+        page.screenshot(path=str(tmp_path / "refined.png"))
+    finally:
+        ctx.close()
+
+
+def test_cancel_stops_the_refinement_and_keeps_the_svd_set(browser, served, tmp_path):
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        _slowed(session, 1.0)                   # ~30 s if it ran to the end
+        svd = session.result.fit
+        page.get_by_role("button", name="Refine (output error)").click()
+        page.get_by_text("Refining").first.wait_for(timeout=15_000)
+        job = session.refine_job
+        page.get_by_role("button", name="Cancel refinement").click()
+        t0 = time.monotonic()
+        page.get_by_text("Refinement cancelled").first.wait_for(timeout=10_000)
+        job.thread.join(10)
+        assert not job.thread.is_alive() and time.monotonic() - t0 < 5.0
+        assert job.state == "cancelled" and job.result is None
+        assert session.wait_idle(10)
+        assert session.refined is None and session.result.fit is svd and session.result.refine is None
+        assert page.get_by_role("button", name="Refine (output error)").is_enabled()
+        page.screenshot(path=str(tmp_path / "refine_cancelled.png"))
+    finally:
+        ctx.close()
+
+
+def test_slider_drag_changes_the_tactical_diameter_and_is_in_the_export(browser, served, tmp_path):
+    """Drag the 'Nur ×' slider: the predicted 35° turn's tactical diameter changes live, a reset
+    button appears, and the exported coefficient JSON records the hand change."""
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        assert session.result.settings.manoeuvre == "std:turning_35_starboard"
+        td0 = session.result.metrics_pred["tactical_diameter_L"]
+        nur0 = dict(session.result.fit.coefficients)["Nur"]
+        page.get_by_role("tab", name="Model").click()
+        uid = page.locator("label").filter(has_text="Nur ×").first.get_attribute("for")
+        thumb = page.locator(f"[id='{uid}'] [role=slider]")
+        thumb.scroll_into_view_if_needed()
+        box = thumb.bounding_box()
+        track = page.locator(f"[id='{uid}'] .mantine-Slider-track").bounding_box()
+        x0, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        page.mouse.move(x0, y)
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(x0 + k * (track["x"] + track["width"] - x0) * 0.05, y)
+            time.sleep(0.05)
+        page.mouse.up()
+        end = time.monotonic() + 10
+        while not session.settings.scales and time.monotonic() < end:
+            time.sleep(0.05)
+        assert session.settings.scales and session.settings.scales[0][0] == "Nur"
+        k = session.settings.scales[0][1]
+        assert k > 1.05
+        assert session.wait_idle(10)
+        r = session.result
+        assert abs(dict(r.fit.coefficients)["Nur"] / nur0 - k) < 1e-9
+        td1 = r.metrics_pred["tactical_diameter_L"]
+        assert abs(td1 - td0) > 0.01 * td0, (td0, td1)
+        page.get_by_role("button", name="reset Nur").wait_for(timeout=5_000)
+        page.screenshot(path=str(tmp_path / "hand_tuned.png"))
+        page.get_by_role("tab", name="Export").click()
+        with page.expect_download(timeout=15_000) as dl:
+            page.get_by_role("button", name="Coefficients (JSON)").click()
+        path = tmp_path / dl.value.suggested_filename
+        dl.value.save_as(path)
+        doc = json.loads(path.read_text())
+        tuned = doc["provenance"]["hand_tuned"]
+        assert [c["coefficient"] for c in tuned["changes"]] == ["Nur"]
+        assert abs(tuned["changes"][0]["factor"] - k) < 1e-6
+        assert tuned["history"] and tuned["history"][-1]["coefficient"] == "Nur"
+        assert abs(doc["coefficients"]["Nur"] / nur0 - k) < 1e-6          # the tuned value is exported
+        # reset: the fitted value and the old tactical diameter again
+        page.get_by_role("tab", name="Model").click()
+        page.get_by_role("button", name="reset Nur").click()
+        end = time.monotonic() + 10
+        while session.settings.scales and time.monotonic() < end:
+            time.sleep(0.05)
+        assert not session.settings.scales and session.wait_idle(10)
+        assert abs(session.result.metrics_pred["tactical_diameter_L"] - td0) < 1e-9
     finally:
         ctx.close()

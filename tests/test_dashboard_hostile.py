@@ -35,6 +35,7 @@ zstandard = pytest.importorskip("zstandard")
 from shipid.dashboard import app as app_mod  # noqa: E402 - after the importorskips
 from shipid.dashboard import scene as S  # noqa: E402 - after the importorskips
 from shipid.dashboard.app import Dashboard, load_inputs  # noqa: E402 - after the importorskips
+from shipid.dashboard.controls import track_label  # noqa: E402 - after the importorskips
 from shipid.dashboard.guard import Limits  # noqa: E402 - after the importorskips
 from shipid.engine.errors import InputError  # noqa: E402 - after the importorskips
 from shipid.engine.io import write_track  # noqa: E402 - after the importorskips
@@ -429,7 +430,7 @@ def test_memory_returns_after_clients_leave(served):
 
     async def interact(c, s):
         for label, value in (("Xuu", False), ("h (s)", 2.0), ("Predict", "Zig-zag 10°/10° starboard"),
-                             ("zigzag_20_20_port", True), ("Contours (s)", 30)):
+                             (track_label("zigzag_20_20_port"), True), ("Contours (s)", 30)):
             await c.update(c.uuid(label), {"value": value})
             await asyncio.sleep(0.1)
         assert await asyncio.to_thread(s.wait_idle, 60)

@@ -194,7 +194,7 @@ def test_from_file(tmp_path):
 
 
 def test_presets():
-    assert set(T.preset_names()) == {"lar35", "taylor3", "linear"}
+    assert set(T.preset_names()) == {"lar35", "taylor3", "linear", "mmg"}
     lin = preset("linear")
     assert lin.names == ("Xudot", "Xu", "Yvdot", "Yv", "Yr", "Nrdot", "Nv", "Nr")
     assert preset("LAR35").names == T.LAR35

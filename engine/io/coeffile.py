@@ -15,6 +15,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from ..errors import InputError
+from ..factors import check_factors
 from ..regression.fit import FitResult
 from ..regression.settings import FitSettings
 from ..regression.solve import EquationFit, Unresolved
@@ -137,6 +138,7 @@ def to_dict(result: FitResult) -> dict:
         "settings": {**{f.name: _jsonable(getattr(result.settings, f.name)) for f in fields(FitSettings)},
                      "rank": dict(result.settings.rank), "rcond_eq": dict(result.settings.rcond_eq)},
         "provenance": {k: _jsonable(v) for k, v in result.provenance},
+        **({"factors": dict(result.factors)} if result.factors else {}),
     }
 
 
@@ -243,7 +245,11 @@ def from_dict(doc: dict, where: str = "coefficients") -> FitResult:
     xg = doc.get("xg", True)
     if not isinstance(xg, bool):
         raise InputError(f"{where}: field 'xg' must be true or false")
-    return FitResult(ship=doc["ship"], set_name=doc["set"], names=tuple(coeffs),
+    factors = doc.get("factors", {})
+    if not isinstance(factors, dict):
+        raise InputError(f"{where}: field 'factors' must be a JSON object {{name: value}}")
+    factors = check_factors(factors, f"{where}: field 'factors'")
+    return FitResult(factors=factors, ship=doc["ship"], set_name=doc["set"], names=tuple(coeffs),
                      coefficients=tuple((n, float(v)) for n, v in coeffs.items()),
                      nondimensional=tuple((n, float(nd[n])) for n in coeffs), equations=eqs,
                      settings=settings, provenance=prov, xg=xg)

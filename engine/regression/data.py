@@ -164,3 +164,21 @@ def rigid_body_side(data: Mapping, ship: Ship, xg: bool) -> dict[str, np.ndarray
     return {"X": m * (ud - v * r - xG * r * r),
             "Y": m * (vd + u * r + xG * rd),
             "N": Iz * rd + m * xG * (vd + u * r)}
+
+
+#: the added-mass coupling of the MMG equations of motion (Yasukawa & Yoshimura 2015 eqs. 4-5):
+#: equation -> (product key of the added-mass coefficient, the kinematics it multiplies)
+_COUPLING = {"X": (("Y", ("vdot",)), lambda u, v, r: v * r),      # -(m + m_y) v r = -m v r + Yvdot v r
+             "Y": (("X", ("udot",)), lambda u, v, r: -u * r)}     # (m + m_x) u r = m u r - Xudot u r
+
+
+def mmg_coupling(data: Mapping) -> dict[str, tuple[tuple, np.ndarray]]:
+    """The added-mass coupling terms of the MMG equations of motion, per equation: {eq: (key, phi)}.
+
+    In the MMG form (docs/identification.md#mmg-form) the surge equation reads
+    ``Xudot udot + X_H + X_P + X_R = m (udot - v r - x_G r^2) - Yvdot v r`` and the sway equation
+    ``Yvdot vdot + Y_H + Y_R = m (vdot + u r + x_G rdot) + Xudot u r`` (YY2015 eqs. 4-5 with
+    m_x = -Xudot, m_y = -Yvdot), i.e. the inertial side gains ``value(key) * phi``; the fit moves it
+    to the known side with the current added masses (`fit.solve_systems`)."""
+    u, v, r = (np.asarray(data[c], float) for c in (C.U, C.V, C.R))
+    return {eq: (key, f(u, v, r)) for eq, (key, f) in _COUPLING.items()}

@@ -8,8 +8,8 @@ import pandas as pd
 
 from .. import columns as C
 from ..ship import Ship
-from .data import KN, KX, KY, rigid_body_side
-from .terms import parse_term, regressor
+from .data import KN, KX, KY, mmg_coupling, rigid_body_side
+from .terms import is_mmg_form, parse_term, regressor
 
 
 def decompose(coefficients: Mapping[str, float], kin: pd.DataFrame, ship: Ship, *, xg: bool = True,
@@ -20,9 +20,15 @@ def decompose(coefficients: Mapping[str, float], kin: pd.DataFrame, ship: Ship, 
     or a simulated track).  Returns {'X'|'Y'|'N': DataFrame} with t_s, one column per coefficient,
     'hull_total' (sum of the contributions), 'known' (propeller + rudder, if available) and
     'rigid_body' (the inertial side of the regression equation): hull_total + known = rigid_body
-    when the set reproduces the data exactly.
+    when the set reproduces the data exactly.  For a set in the MMG form 'rigid_body' includes the
+    added-mass coupling of the MMG equations of motion, -m_y v r in X and +m_x u r in Y
+    (`data.mmg_coupling`, docs/identification.md#mmg-form).
     """
-    rhs = rigid_body_side(kin, ship, xg)
+    rhs = dict(rigid_body_side(kin, ship, xg))
+    if is_mmg_form(coefficients):
+        values = {parse_term(n).key: float(v) for n, v in coefficients.items()}
+        for eq, (key, phi) in mmg_coupling(kin).items():
+            rhs[eq] = rhs[eq] + values.get(key, 0.0) * phi
     if known is None and all(k in kin.columns for k in (KX, KY, KN)):
         known = {"X": kin[KX].to_numpy(), "Y": kin[KY].to_numpy(), "N": kin[KN].to_numpy()}
     out = {}

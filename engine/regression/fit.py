@@ -27,10 +27,10 @@ from ..errors import InputError
 from ..ship import Ship, check_ship_for_tracks
 from ..ship.files import ship_document
 from ..track import Track
-from .data import KN, KX, KY, default_h, default_h_rule, regression_data, rigid_body_side
+from .data import KN, KX, KY, default_h, default_h_rule, mmg_coupling, regression_data, rigid_body_side
 from .settings import FitSettings
 from .solve import EquationFit, solve_equation
-from .terms import TermSet, nondimensional_factor, parse_term, regressor
+from .terms import TermSet, is_mmg_form, nondimensional_factor, parse_term, regressor
 
 
 @dataclass(frozen=True, repr=False)
@@ -49,6 +49,7 @@ class FitResult:
     settings: FitSettings
     provenance: tuple                    # ((key, value), ...)
     xg: bool = True
+    factors: tuple = ()                  # ((name, value), ...) rudder/propeller factors (engine/factors.py)
 
     @property
     def coefficient_dict(self) -> dict:
@@ -104,10 +105,18 @@ class FitResult:
         for why, names in groups.items():
             shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
             lines.append(f"  measured: {shown} ({why})")
+        if prov.get("equations_of_motion") == "mmg":
+            lines.append("  equations of motion: MMG form (the added masses also act in (m - Yvdot) v r and "
+                         "(m - Xudot) u r, Yasukawa & Yoshimura 2015 eqs. 4-5)")
         if prov.get("added_mass_used"):
             lines.append(f"  added masses ({prov.get('added_mass')}): {prov['added_mass_used']}")
         if prov.get("ridge_rule") and prov.get("ridge") is None:
             lines.append(f"  ridge (auto): {prov['ridge_rule']}")
+        if self.factors:
+            lines.append("  factors: " + ", ".join(f"{k} {v:.4g}" for k, v in self.factors))
+        ref = prov.get("refine")
+        if isinstance(ref, dict) and ref.get("status"):
+            lines.append(f"  refinement: {ref['status']}" + (f" ({ref['reason']})" if ref.get("reason") else ""))
         nd = dict(self.nondimensional)
         for e in self.equations:
             r2 = "n/a" if e.r2 is None else f"{e.r2:.6f}"
@@ -168,6 +177,7 @@ class EquationSystem:
     primed: tuple         # primed factor per term
     fixed: tuple          # ((name, value), ...) subtracted in b
     homogeneous: bool     # no known force acts in this equation
+    coupling: tuple = ()  # MMG form: ((key of an added mass of another equation, phi), ...): b + value * phi
 
     @property
     def names(self) -> tuple:
@@ -187,6 +197,8 @@ def equation_systems(data: pd.DataFrame, ship: Ship, terms: TermSet, settings: F
         fixed_terms[name] = (parse_term(name), float(val))
     fixed_keys = {t.key for t, _ in fixed_terms.values()}
     rhs = rigid_body_side(data, ship, settings.xg)
+    # the MMG form: the added masses also act in the v r / u r coupling (docs/identification.md#mmg-form)
+    coupling = mmg_coupling(data) if is_mmg_form(list(terms.names) + list(fixed_terms)) else {}
     known = {"X": data[KX].to_numpy(), "Y": data[KY].to_numpy(), "N": data[KN].to_numpy()}
     sw = np.sqrt(data["weight"].to_numpy()) if "weight" in data else np.ones(len(data))
     rho, L, d, U = nondim_scales(ship)
@@ -204,25 +216,57 @@ def equation_systems(data: pd.DataFrame, ship: Ship, terms: TermSet, settings: F
         if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
             raise InputError(f"equation {eq}: non-finite values in the regression data")
         out.append(EquationSystem(eq, eq_terms, A, b, sw, tuple(nondimensional_factor(t, rho, L, d, U) for t in eq_terms),
-                                  tuple(fx), bool(not np.any(known[eq]) and np.any(rhs[eq]))))
+                                  tuple(fx), bool(not np.any(known[eq]) and np.any(rhs[eq])),
+                                  (coupling[eq],) if eq in coupling else ()))
     return out
 
 
 def solve_systems(systems: Sequence[EquationSystem], settings: FitSettings, rows: np.ndarray | None = None,
                   prior: Mapping[str, tuple[float, float]] | None = None) -> list[EquationFit]:
-    """Solve each equation (on a boolean row mask, default all rows); prior: {name: (value, weight)}."""
-    out = []
-    for sy in systems:
-        A, b, sw = (sy.A, sy.b, sy.sw) if rows is None else (sy.A[rows], sy.b[rows], sy.sw[rows])
-        pr = {j: prior[n] for j, n in enumerate(sy.names) if prior and n in prior}
-        ef = solve_equation(sy.eq, A * sw[:, None], b * sw, sy.names, rcond=settings.rcond_for(sy.eq),
-                            rank=settings.rank_for(sy.eq), ridge=settings.ridge, solver=settings.solver,
-                            primed_factors=sy.primed, fixed=sy.fixed, prior=pr or None)
-        if np.any(sw != 1.0) and len(ef.values):   # report the residual in N (N m), not weighted
-            res_u = b - A @ np.asarray(ef.values)
-            ef = replace(ef, residual_rms=float(np.sqrt(np.mean(res_u ** 2))))
-        out.append(ef)
+    """Solve each equation (on a boolean row mask, default all rows); prior: {name: (value, weight)}.
+
+    Systems of a set in the MMG form carry the added-mass coupling of the MMG equations of motion
+    (`EquationSystem.coupling`: Yvdot in the surge equation, Xudot in the sway equation).  They are
+    solved in turn X, Y, N with the latest added masses moved to the known side, and the round is
+    repeated until those added masses no longer change (a fixed point).  In surge the coupling
+    regressor v r is the regressor of Xvr, so Xudot does not depend on Yvdot and two rounds settle
+    it to rounding; MAX_COUPLING_ROUNDS only bounds a degenerate case (docs/identification.md#mmg-form).
+    """
+    if not any(sy.coupling for sy in systems):
+        return [_solve_system(sy, settings, rows, prior, None) for sy in systems]
+    values = {parse_term(n).key: float(v) for sy in systems for n, v in sy.fixed}
+    sources = sorted({key for sy in systems for key, _ in sy.coupling})
+    last = None
+    for _ in range(MAX_COUPLING_ROUNDS):
+        out = []
+        for sy in systems:
+            extra = sum(values.get(key, 0.0) * phi for key, phi in sy.coupling) if sy.coupling else None
+            ef = _solve_system(sy, settings, rows, prior, extra)
+            values.update((parse_term(n).key, float(v)) for n, v in zip(ef.names, ef.values))
+            out.append(ef)
+        now = np.array([values.get(k, 0.0) for k in sources])
+        if last is not None and np.all(np.abs(now - last) <= 1e-12 * np.maximum(np.abs(now), 1e-300)):
+            break
+        last = now
     return out
+
+
+#: most rounds of the MMG-form coupling iteration (`solve_systems`); two suffice when Xvr is in the set
+MAX_COUPLING_ROUNDS = 25
+
+
+def _solve_system(sy: EquationSystem, settings: FitSettings, rows, prior, extra) -> EquationFit:
+    """One equation; extra: the coupling force added to b (MMG form), unweighted, all rows."""
+    b_all = sy.b if extra is None else sy.b + extra
+    A, b, sw = (sy.A, b_all, sy.sw) if rows is None else (sy.A[rows], b_all[rows], sy.sw[rows])
+    pr = {j: prior[n] for j, n in enumerate(sy.names) if prior and n in prior}
+    ef = solve_equation(sy.eq, A * sw[:, None], b * sw, sy.names, rcond=settings.rcond_for(sy.eq),
+                        rank=settings.rank_for(sy.eq), ridge=settings.ridge, solver=settings.solver,
+                        primed_factors=sy.primed, fixed=sy.fixed, prior=pr or None)
+    if np.any(sw != 1.0) and len(ef.values):   # report the residual in N (N m), not weighted
+        res_u = b - A @ np.asarray(ef.values)
+        ef = replace(ef, residual_rms=float(np.sqrt(np.mean(res_u ** 2))))
+    return ef
 
 
 def _warnings(ef: EquationFit, sy: EquationSystem, ship: Ship, mode: str, measured: bool = True) -> tuple:
@@ -310,6 +354,7 @@ def fit(tracks: Sequence[Track], ship: Ship, terms: TermSet, settings: FitSettin
             ("added_mass", settings.added_mass), ("added_mass_used", am.words),
             ("added_mass_values", tuple(sorted(am.values.items()))), ("added_mass_weight", am.weight),
             ("added_mass_cv", am.scores),
+            ("equations_of_motion", "mmg" if is_mmg_form(names) else "rigid"),
             ("trim_edges", settings.trim_edges), ("ship", ship.name), ("ship_source", ship.source),
             ("ship_definition", ship_document(ship)),
             ("rows", int(len(data))), ("envelope", _envelope(data, ship)),
@@ -346,6 +391,15 @@ def mmg_equivalent(ship: Ship) -> dict[str, float]:
 
 
 def reference_primed(ship: Ship, names: Iterable[str]) -> dict[str, float | None]:
-    """Reference primed value per name (by product, so Xrvu == Xvur), None where the MMG has none."""
+    """Reference primed value per name (by product, so Xrvu == Xvur), None where the MMG has none.
+
+    For a set in the MMG form (`terms.is_mmg_form`) its coefficients are the MMG derivatives and
+    added masses themselves (`mmg_form.mmg_form_equivalent`; Xvr' = X'vr without the m'_y the
+    rigid form absorbs); other names keep their first-order equivalents."""
+    names = list(names)
     ref = {parse_term(k).key: v for k, v in mmg_equivalent(ship).items()}
+    if is_mmg_form(names):
+        from .mmg_form import mmg_form_equivalent
+
+        ref.update({parse_term(k).key: v for k, v in mmg_form_equivalent(ship).items()})
     return {n: ref.get(parse_term(n).key) for n in names}

@@ -6,11 +6,16 @@ A coefficient name is an equation letter (``X``, ``Y`` or ``N``) followed by its
     velocities      u  v  |u|  |v|      (m/s)
     rates           r  |r|              (rad/s)
     accelerations   udot  vdot  rdot    (m/s², m/s², rad/s²)
+    speed           U  /U               (m/s, s/m): U = √(u² + v²) and its inverse
 
 The coefficient multiplies the product of its factors: ``Xrvu`` contributes ``Xrvu · r·v·u`` to the
 surge force X, ``N|v|r`` contributes ``N|v|r · |v|·r`` to the yaw moment N.  An acceleration factor
 only appears alone (``Xudot``; a term such as ``Xuudot`` is rejected): the hydrodynamic force is
 taken linear in the accelerations and uncoupled from the velocities (thesis App. B, assumptions 1-2).
+The speed factors write the MMG hull of Yasukawa & Yoshimura (2015, eqs. 9-11), non-dimensional
+with the actual speed U, as a linear regression: ``YvU`` is ``½ρLd·Y'v`` in ``Y'v v' ½ρLdU² =
+½ρLd·Y'v·v·U`` and ``Yvvr/U`` is ``½ρL²d·Y'vvr`` (the ``mmg`` preset; docs/identification.md#mmg-form).
+A name may hold ``U`` or ``/U`` (several times), not both (they would cancel).
 
 The name keeps the user's spelling (``Xrvu`` stays ``Xrvu``; ``Y|v|v`` and ``Yv|v|`` are both
 accepted), but two names for the same product in one set (``Xrvu`` and ``Xvur``) are an error.
@@ -37,8 +42,10 @@ EQUATIONS = ("X", "Y", "N")
 VELOCITY_FACTORS = ("u", "|u|", "v", "|v|")
 RATE_FACTORS = ("r", "|r|")
 ACCELERATION_FACTORS = ("udot", "vdot", "rdot")
+#: the speed U = sqrt(u^2 + v^2) and its inverse (MMG hull terms, Yasukawa & Yoshimura 2015 eqs. 9-11)
+SPEED_FACTORS = ("U", "/U")
 #: every factor, in the canonical order used for ``Term.factors``
-FACTORS = VELOCITY_FACTORS + RATE_FACTORS + ACCELERATION_FACTORS
+FACTORS = VELOCITY_FACTORS + RATE_FACTORS + ACCELERATION_FACTORS + SPEED_FACTORS
 _ORDER = {f: i for i, f in enumerate(FACTORS)}
 
 #: factor -> SI kinematics column it is evaluated on
@@ -48,6 +55,10 @@ FACTOR_COLUMN = {
     "r": C.R, "|r|": C.R,
     "udot": C.UDOT, "vdot": C.VDOT, "rdot": C.RDOT,
 }
+#: factor -> every SI kinematics column it needs (U and /U need u and v)
+FACTOR_COLUMNS = {**{f: (c,) for f, c in FACTOR_COLUMN.items()}, "U": (C.U, C.V), "/U": (C.U, C.V)}
+#: m/s: the speed below which /U is evaluated as 1/TINY_U (the simulator's guard, engine/sim/kernel.py)
+TINY_U = 1e-9
 
 #: parser limits (docs/measured_data.md#input-limits; io.limits.FILE_LIMITS 'term_factors', 'terms'):
 #: factors per name (|u|^8 at 1000 m/s is 1e24, its square 1e48: finite), characters per name
@@ -63,8 +74,8 @@ def _short(text: str, n: int = 40) -> str:
 
 _ALLOWED_TEXT = (
     "a coefficient name is an equation letter X, Y or N followed by factors from "
-    "u, v, r, |u|, |v|, |r| (any number, e.g. Xuu, Xrvu, Y|v|v) or a single acceleration "
-    "udot, vdot, rdot alone (e.g. Xudot, Yvdot, Nrdot)"
+    "u, v, r, |u|, |v|, |r| and the speed U or its inverse /U (any number, e.g. Xuu, Xrvu, Y|v|v, "
+    "YvU, Yvvr/U) or a single acceleration udot, vdot, rdot alone (e.g. Xudot, Yvdot, Nrdot)"
 )
 
 
@@ -83,6 +94,7 @@ class Term:
     b:             number of rate factors (r, |r|)
     acceleration:  ``'udot'``/``'vdot'``/``'rdot'`` for an added-mass term, else None
     tokens:        the factors in the user's order (for display)
+    s:             net power of the speed U (number of ``U`` minus number of ``/U`` factors)
     """
 
     name: str
@@ -92,6 +104,7 @@ class Term:
     b: int
     acceleration: str | None = None
     tokens: tuple[str, ...] = ()
+    s: int = 0
 
     @property
     def key(self) -> tuple[str, tuple[str, ...]]:
@@ -114,14 +127,19 @@ class Term:
     @property
     def columns(self) -> tuple[str, ...]:
         """SI kinematics columns the regressor needs."""
-        return tuple(dict.fromkeys(FACTOR_COLUMN[f] for f in self.factors))
+        return tuple(dict.fromkeys(c for f in self.factors for c in FACTOR_COLUMNS[f]))
+
+    @property
+    def has_speed(self) -> bool:
+        """True for a term with a speed factor U or /U (an MMG-form term)."""
+        return any(f in SPEED_FACTORS for f in self.factors)
 
     def __str__(self) -> str:  # pragma: no cover - trivial
         return self.name
 
 
 def _tokenize(body: str, name: str) -> list[str]:
-    """Split the factor part of a name greedily: accelerations, then |x|, then single letters."""
+    """Split the factor part of a name greedily: accelerations, then /U, then |x|, then single letters."""
     tokens: list[str] = []
     i = 0
     while i < len(body):
@@ -132,6 +150,10 @@ def _tokenize(body: str, name: str) -> list[str]:
                 i += len(acc)
                 break
         else:
+            if rest.startswith("/U"):
+                tokens.append("/U")
+                i += 2
+                continue
             if rest[0] == "|":
                 tok = rest[:3]
                 if len(tok) == 3 and tok[1] in "uvr" and tok[2] == "|":
@@ -142,7 +164,7 @@ def _tokenize(body: str, name: str) -> list[str]:
                     f"coefficient {name!r}: bad absolute-value factor at {rest!r} "
                     f"(allowed: |u|, |v|, |r|); {_ALLOWED_TEXT}"
                 )
-            if rest[0] in "uvr":
+            if rest[0] in "uvrU":
                 tokens.append(rest[0])
                 i += 1
                 continue
@@ -186,11 +208,17 @@ def parse_term(name: str | Term) -> Term:
     if len(tokens) > MAX_FACTORS:
         raise InputError(f"coefficient {name!r} has {len(tokens)} factors, more than the limit of {MAX_FACTORS} "
                          "(a product of that order overflows floating point on real data)")
+    if "U" in tokens and "/U" in tokens:
+        raise InputError(f"coefficient {name!r}: U and /U in one name cancel; write the product without them "
+                         f"(e.g. Yvvr/U, not Yvvr/UU)")
+    if tokens and all(t == "/U" for t in tokens):
+        raise InputError(f"coefficient {name!r}: /U needs another factor (e.g. Yvvv/U); {_ALLOWED_TEXT}")
     factors = tuple(sorted(tokens, key=_ORDER.__getitem__))
     a = sum(t in VELOCITY_FACTORS for t in tokens)
     b = sum(t in RATE_FACTORS for t in tokens)
+    s = tokens.count("U") - tokens.count("/U")
     return Term(name=name, equation=eq, factors=factors, a=a, b=b,
-                acceleration=accs[0] if accs else None, tokens=tuple(tokens))
+                acceleration=accs[0] if accs else None, tokens=tuple(tokens), s=s)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -217,10 +245,14 @@ def regressor(term: str | Term, kin: Mapping) -> np.ndarray:
     out = None
     cache: dict[str, np.ndarray] = {}
     for f in term.factors:
-        col = FACTOR_COLUMN[f]
-        if col not in cache:
-            cache[col] = _column(kin, col, term)
-        x = cache[col]
+        for col in FACTOR_COLUMNS[f]:
+            if col not in cache:
+                cache[col] = _column(kin, col, term)
+        if f in SPEED_FACTORS:
+            speed = np.hypot(cache[C.U], cache[C.V])
+            x = speed if f == "U" else 1.0 / np.maximum(speed, TINY_U)
+        else:
+            x = cache[FACTOR_COLUMN[f]]
         if f.startswith("|"):
             x = np.abs(x)
         out = x.copy() if out is None else out * x
@@ -407,12 +439,40 @@ Left out, and why:
 
 LINEAR = ("Xudot", "Xu", "Yvdot", "Yv", "Yr", "Nrdot", "Nv", "Nr")
 
-PRESETS: dict[str, tuple[str, ...]] = {"lar35": LAR35, "taylor3": TAYLOR3, "linear": LINEAR}
+#: the MMG standard method's hull (Yasukawa & Yoshimura 2015 eqs. 9-11) with R0 and the added masses,
+#: as linear regressors (v' = v/U, r' = rL/U; docs/identification.md#mmg-form):
+#:   X_H = ½ρLdU²(-R0' + X'vv v'² + X'vr v'r' + X'rr r'² + X'vvvv v'⁴)
+#:       = XUU U² + Xvv v² + Xvr v r + Xrr r² + Xvvvv/U/U v⁴/U²,          XUU' = -R0'
+#:   Y_H = ½ρLdU²(Y'v v' + Y'r r' + Y'vvv v'³ + Y'vvr v'²r' + Y'vrr v'r'² + Y'rrr r'³)
+#:       = YvU vU + YrU rU + Yvvv/U v³/U + Yvvr/U v²r/U + Yvrr/U vr²/U + Yrrr/U r³/U,   N likewise
+#: and every primed value is the MMG derivative itself (each term is of degree 2 in the speed).
+MMG = (
+    # X (6)
+    "Xudot", "XUU", "Xvv", "Xvr", "Xrr", "Xvvvv/U/U",
+    # Y (7)
+    "Yvdot", "YvU", "YrU", "Yvvv/U", "Yvvr/U", "Yvrr/U", "Yrrr/U",
+    # N (7)
+    "Nrdot", "NvU", "NrU", "Nvvv/U", "Nvvr/U", "Nvrr/U", "Nrrr/U",
+)
+
+PRESETS: dict[str, tuple[str, ...]] = {"lar35": LAR35, "taylor3": TAYLOR3, "linear": LINEAR, "mmg": MMG}
 PRESET_DOCS = {
     "lar35": "thesis low-aspect-ratio lift set, eqs. 6.1-6.3 (35 coefficients)",
     "taylor3": TAYLOR3_DOC,
     "linear": "linear hull model with added masses (8 coefficients)",
+    "mmg": "MMG standard-method hull (Yasukawa & Yoshimura 2015 eqs. 9-11) with R0 and the added masses, "
+           "fitted with the MMG equations of motion; writes a ship file (20 coefficients)",
 }
+
+
+def is_mmg_form(names: Iterable[str | Term]) -> bool:
+    """True when a set is in the MMG form: it has a term with a speed factor (U or /U).
+
+    Such a set is fitted and simulated with the MMG equations of motion (Yasukawa & Yoshimura 2015
+    eqs. 4-6), in which the added masses also act in the coupling terms, (m - Yvdot) v r in surge
+    and (m - Xudot) u r in sway (m_x = -Xudot, m_y = -Yvdot), instead of leaving m_y v r and
+    -m_x u r to be absorbed by the hull's v r and u r terms (docs/identification.md#mmg-form)."""
+    return any(parse_term(n).has_speed for n in names)
 
 
 def preset_names() -> tuple[str, ...]:
@@ -420,7 +480,7 @@ def preset_names() -> tuple[str, ...]:
 
 
 def preset(name: str) -> TermSet:
-    """A named preset term set: ``lar35``, ``taylor3`` or ``linear`` (case-insensitive)."""
+    """A named preset term set: ``lar35``, ``taylor3``, ``linear`` or ``mmg`` (case-insensitive)."""
     key = name.strip().lower() if isinstance(name, str) else name
     if key not in PRESETS:
         raise InputError(
@@ -434,12 +494,16 @@ def preset(name: str) -> TermSet:
 # --------------------------------------------------------------------------------------------------
 
 def scale_exponents(term: str | Term) -> tuple[int, int]:
-    """Exponents (p, q) with ``nondimensional_factor = U**p / (½ ρ L**q d)``."""
+    """Exponents (p, q) with ``nondimensional_factor = U**p / (½ ρ L**q d)``.
+
+    A speed factor U scales like a velocity (U = U'·U), /U like its inverse, so they add s (the
+    net power of U) to p; every term of the ``mmg`` preset then has p = 0: its primed value does not
+    depend on the reference speed and equals the MMG derivative (Yasukawa & Yoshimura 2015 eqs. 9-11)."""
     t = parse_term(term)
     c = int(t.acceleration in ("udot", "vdot"))  # scaled by U²/L
     e = int(t.acceleration == "rdot")            # scaled by U²/L²
     k = 2 if t.is_moment else 1                  # force ½ρLdU², moment ½ρL²dU²
-    p = t.a + t.b + 2 * c + 2 * e - 2
+    p = t.a + t.s + t.b + 2 * c + 2 * e - 2
     q = k + t.b + c + 2 * e
     return p, q
 
@@ -466,6 +530,11 @@ def nondimensional_factor(term: str | Term, rho: float, L: float, d: float, U: f
     so c' = c · U^(a+b+2c+2e-2) / (½ρ L^(k+b+c+2e) d), k = 1 for X, Y and 2 for N.  Special
     cases: X' = X·U^(a+b-2)/(½ρL^(1+b)d); Xudot' = Xudot/(½ρL²d), Yvdot' = Yvdot/(½ρL²d),
     Nrdot' = Nrdot/(½ρL⁴d) (and Yrdot' = Yrdot/(½ρL³d), Nvdot' = Nvdot/(½ρL³d)).
+
+    Speed factors: U = U'·U_ref and /U = (1/U')/U_ref add their net power s to the exponent of U:
+    c' = c · U^(a+s+b+2c+2e-2) / (½ρ L^(k+b+c+2e) d).  So XUU' = XUU/(½ρLd) = -R0',
+    YvU' = YvU/(½ρLd) = Y'v, Yvvr/U' = (Yvvr/U)/(½ρL²d) = Y'vvr, NrU' = NrU/(½ρL³d) = N'r: the
+    MMG hull derivatives (Yasukawa & Yoshimura 2015 eqs. 9-11), for any reference speed.
 
     Thesis Appendix K (35 low-aspect-ratio coefficients) against this rule — every scaling formula
     agrees; the misprints are in labels and units:
@@ -543,6 +612,8 @@ def display_name(term: str | Term, style: str = "unicode") -> str:
         for x in toks:
             if x in ACCELERATION_FACTORS:
                 parts.append(_UNICODE_SUB[x[0]] + _DOT)
+            elif x in SPEED_FACTORS:          # no subscript capital U in Unicode: written as it is
+                parts.append(x)
             elif x.startswith("|"):
                 parts.append("|" + _UNICODE_SUB[x[1]] + "|")
             else:
@@ -552,16 +623,16 @@ def display_name(term: str | Term, style: str = "unicode") -> str:
 
 
 __all__ = [
-    "EQUATIONS", "FACTORS", "VELOCITY_FACTORS", "RATE_FACTORS", "ACCELERATION_FACTORS",
-    "FACTOR_COLUMN", "Term", "parse_term", "regressor", "regressor_matrix", "TermSet",
-    "LAR35", "TAYLOR3", "LINEAR", "PRESETS", "preset", "preset_names",
+    "EQUATIONS", "FACTORS", "VELOCITY_FACTORS", "RATE_FACTORS", "ACCELERATION_FACTORS", "SPEED_FACTORS",
+    "FACTOR_COLUMN", "FACTOR_COLUMNS", "Term", "parse_term", "regressor", "regressor_matrix", "TermSet",
+    "LAR35", "TAYLOR3", "LINEAR", "MMG", "PRESETS", "preset", "preset_names", "is_mmg_form",
     "scale_exponents", "nondimensional_factor", "nondimensional_value", "dimensional_value",
     "si_unit", "display_name",
 ]
 
 
 def term_set(spec, exclude=()) -> TermSet:
-    """The coefficient set a user names: a TermSet; a preset name (lar35, taylor3, linear); a preset
+    """The coefficient set a user names: a TermSet; a preset name (lar35, taylor3, linear, mmg); a preset
     extended or trimmed by names, ``"lar35+Yuu,Nuu"`` or ``"lar35+Yuu,Nuu-Xuuu"``; the path of a text
     file of names; or names separated by commas.  Minus the coefficients in `exclude` (names or
     comma-separated strings, matched by product)."""

@@ -17,11 +17,12 @@ if not os.environ.get("SHIPID_NO_NUMBA"):
         pass
 
 
-def jit(func=None, *, inline: bool = False):
+def jit(func=None, *, inline: bool = False, nogil: bool = False):
     """Compile `func` with numba (cached on disk next to the module) when available; inline=True
-    inlines a small function into its callers at numba's level."""
+    inlines a small function into its callers at numba's level; nogil=True releases the GIL while
+    it runs (so threads can evaluate it in parallel, e.g. the refinement's Jacobian columns)."""
     if func is None:
-        return lambda f: jit(f, inline=inline)
+        return lambda f: jit(f, inline=inline, nogil=nogil)
     if COMPILED:
-        return _njit(cache=True, inline="always" if inline else "never")(func)
+        return _njit(cache=True, nogil=nogil, inline="always" if inline else "never")(func)
     return func

@@ -11,9 +11,11 @@ says which hull acts and holds the mass matrix:
     M_rv vdot + M_rr rdot + x_G m u r                          = N
 
 with m_vr = m + m_y, m_ur = m + m_x for the MMG model (Yasukawa & Yoshimura 2015 eqs. 4-6) and
-m_vr = m_ur = m for a fitted set, whose added-mass terms m_y v r, -m_x u r are absorbed in the
-fitted Xvr, Yur (docs/identification.md#re-simulation).  X, Y, N are hull + propeller + rudder +
-an optional harmonic external force F0 + FA sin(omega t) per DOF (thesis §5.3 verification cases).
+m_vr = m_ur = m for a fitted polynomial set, whose added-mass terms m_y v r, -m_x u r are absorbed
+in the fitted Xvr, Yur (docs/identification.md#re-simulation); a set in the MMG form (speed
+factors U, the mmg preset) has m_vr = m - Yvdot, m_ur = m - Xudot, as the MMG model.  X, Y, N
+are hull + propeller + rudder + an optional harmonic external force F0 + FA sin(omega t) per DOF
+(thesis §5.3 verification cases).
 
 The MMG formulas are written in dimensional form (v'^2 U^2 = v^2 ...) so no division by U is
 needed where the polynomial allows it (the cubic terms still go as 1/U: the model is not meant for
@@ -42,7 +44,7 @@ KernelModel = namedtuple("KernelModel", (
     "ship",               # params.SHIP_PARAMS
     "coef",               # (k,) polynomial coefficients (SI), POLY_HULL
     "eq",                 # (k,) int64: equation of each term, 0 X, 1 Y, 2 N
-    "factors",            # (k, w) int64: factor indices into (u, |u|, v, |v|, r, |r|), padded with -1
+    "factors",            # (k, w) int64: factor indices into (u, |u|, v, |v|, r, |r|, U, 1/U), padded with -1
     "minv",               # (3, 3) inverse mass matrix (rigid body + added masses)
     "m_vr",               # kg: mass of the v r term in the surge equation
     "m_ur",               # kg: mass of the u r term in the sway equation
@@ -69,7 +71,7 @@ NOT_FORCE_INPUTS = {
     "max_angle": "rudder limit: checked by the controller",
 }
 
-_TINY_U = 1e-9   # m/s, guards divisions by U when the ship is at rest
+_TINY_U = 1e-9   # m/s, guards divisions by U when the ship is at rest (= regression.terms.TINY_U)
 _TINY_N = 1e-12  # rps
 
 
@@ -126,9 +128,32 @@ def propeller_rudder(p, u, v, r, delta, n):
 
 
 @jit(inline=True)
+def factor_values(u, v, r):
+    """Values of the factor indices of `poly_hull` (KernelModel.factors) at (u, v, r)."""
+    U = math.sqrt(u * u + v * v)
+    return (u, abs(u), v, abs(v), r, abs(r), U, 1.0 / max(U, _TINY_U))
+
+
+@jit(inline=True)
+def term_value(m, k, vals):
+    """The regressor of term k (its coefficient excluded) from `factor_values`."""
+    term = 1.0
+    for j in range(m.factors.shape[1]):
+        f = m.factors[k, j]
+        if f < 0:
+            break
+        term = term * vals[f]
+    return term
+
+
+@jit(inline=True)
 def poly_hull(m, u, v, r):
-    """Hull forces of a fitted polynomial set: sum of coef * product of its factors, per equation."""
-    vals = (u, abs(u), v, abs(v), r, abs(r))
+    """Hull forces of a fitted polynomial set: sum of coef * product of its factors, per equation.
+
+    Factor indices (KernelModel.factors): 0 u, 1 |u|, 2 v, 3 |v|, 4 r, 5 |r|, 6 U = sqrt(u^2 + v^2),
+    7 1/U (guarded at rest by _TINY_U like the MMG hull: the terms of the mmg set are v^3/U, v^4/U^2,
+    ... which vanish with U, except r^k/U, which is not meant for a ship at rest either)."""
+    vals = factor_values(u, v, r)
     F0, F1, F2 = 0.0, 0.0, 0.0
     for k in range(m.coef.shape[0]):
         term = m.coef[k]

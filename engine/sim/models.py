@@ -10,7 +10,10 @@ The fitted model's equations of motion are the regression equations solved for t
     (m - Y_vdot) vdot + (m x_G - Y_rdot) rdot  = sum' Y_i phi_i + Y_R - m u r
     (m x_G - N_vdot) vdot + (I_z - N_rdot) rdot = sum' N_i phi_i + N_R - m x_G u r
 
-(sum' = the velocity terms; acceleration terms go into the mass matrix).  Propeller and rudder are
+(sum' = the velocity terms; acceleration terms go into the mass matrix).  A set in the MMG form
+(speed factors U, /U: the mmg preset; `terms.is_mmg_form`) uses the MMG equations of motion
+(Yasukawa & Yoshimura 2015 eqs. 4-6) instead: m v r becomes (m - Yvdot) v r and m u r becomes
+(m - Xudot) u r, as in the fit (docs/identification.md#mmg-form).  Propeller and rudder are
 the same MMG parts as the reference, so predictions use the same controls.  With xg=False the
 origin is the CG (x_G = 0, I_z = I_zG), consistent with a fit made that way.
 """
@@ -23,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..regression.terms import parse_term
+from ..regression.terms import is_mmg_form, parse_term
 from ..ship import Ship
 from . import kernel as K
 from .params import pack_ship
 
-_FACTOR_INDEX = {"u": 0, "|u|": 1, "v": 2, "|v|": 3, "r": 4, "|r|": 5}
+_FACTOR_INDEX = {"u": 0, "|u|": 1, "v": 2, "|v|": 3, "r": 4, "|r|": 5, "U": 6, "/U": 7}   # kernel.poly_hull
 _ACC = {"udot": 0, "vdot": 1, "rdot": 2}
 _EQ = {"X": 0, "Y": 1, "N": 2}
 COMPONENTS = ("X_H", "X_P", "X_R", "Y_H", "Y_R", "N_H", "N_R", "thrust")
@@ -171,6 +174,11 @@ class FittedModel(_Forces):
         return self.ship.particulars.x_G if self.xg else 0.0
 
     @property
+    def mmg_form(self) -> bool:
+        """True for a set in the MMG form (speed factors): the MMG equations of motion (module doc)."""
+        return is_mmg_form(n for n, _ in self.coefficients)
+
+    @property
     def minv(self) -> np.ndarray:
         """Inverse of the mass matrix (rigid body minus the fitted added masses)."""
         return self.kernel_model().minv
@@ -180,7 +188,11 @@ class FittedModel(_Forces):
 
     @classmethod
     def from_fit(cls, result, ship: Ship, **kw) -> "FittedModel":
-        return cls(ship=ship, coefficients=tuple(result.coefficients), xg=result.xg, **kw)
+        """The model of a coefficient set, with its rudder/propeller factors applied to the ship."""
+        from ..factors import apply_factors
+
+        return cls(ship=apply_factors(ship, getattr(result, "factors", ())), coefficients=tuple(result.coefficients),
+                   xg=result.xg, **kw)
 
     def hull(self, u, v, r):
         """Hull forces of the velocity terms (X, Y, N) in N, N, N m, on floats or arrays."""
@@ -216,7 +228,11 @@ def _fitted_kernel(model: FittedModel) -> K.KernelModel:
     coef = np.array([c for c, _, _ in terms], float)
     eq = np.array([e for _, e, _ in terms], np.int64)
     ext = model.external
-    return K.KernelModel(K.POLY_HULL, pack_ship(s), coef, eq, factors, np.linalg.inv(M), m, m, xG,
+    m_vr = m_ur = m
+    if model.mmg_form:      # (m + m_y) v r, (m + m_x) u r with m_x = -Xudot, m_y = -Yvdot (YY2015 eqs. 4-5)
+        acc = {parse_term(n).key: float(v) for n, v in model.coefficients if parse_term(n).acceleration}
+        m_vr, m_ur = m - acc.get(("Y", ("vdot",)), 0.0), m - acc.get(("X", ("udot",)), 0.0)
+    return K.KernelModel(K.POLY_HULL, pack_ship(s), coef, eq, factors, np.linalg.inv(M), m_vr, m_ur, xG,
                          bool(model.propeller_rudder), _NO_EXTERNAL if ext is None else ext.packed(),
                          ext is not None)
 

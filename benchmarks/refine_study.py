@@ -1,0 +1,202 @@
+"""Output-error refinement (docs/identification.md#output-error-refinement): does it predict better?
+
+    python benchmarks/refine_study.py                      # all parts (~15 min on 2 idle cores)
+    python benchmarks/refine_study.py --part simman        # SIMMAN: HSVA fits, MARIN predictions
+    python benchmarks/refine_study.py --part loo           # HSVA leave-one-out (the selection criterion)
+    python benchmarks/refine_study.py --part dgps --seeds 20
+
+(simman) Real.  Fit on the 10 HSVA zig-zags with switching heading >= 5 deg (default options, set
+         lar35 or lar35+Yuu,Nuu), refine (variants), then: HSVA self-prediction overshoot errors (each
+         fitted zig-zag predicted at its measured condition: the selection criterion with loo);
+         the 4 MARIN zig-zags, never fitted, at their measured conditions (first and second
+         overshoot errors); the +-35 deg turns at the MARIN approach (1.19 m/s, 10.33 rps model
+         scale) -- advance, transfer, tactical diameter in L, how long each leaves the fitted
+         envelope -- against the SIMMAN free-running range (advance 3.02-3.10 L, TD 3.07-3.33 L);
+         wall time of the refinement.
+(loo)    HSVA leave-one-out: the SVD options fixed at the full-set choice, refit on 9 zig-zags,
+         refine, predict the held-out one at its measured condition; mean |overshoot error|.
+(dgps)   Synthetic.  MMG KVLCC2 (full scale): 10/10 and 20/20 zig-zags both sides plus the 35 deg
+         starboard turn through the DGPS noise model (1 m, 0.3 deg, 1 Hz), default fit, then
+         refined; tactical diameter error of the predicted 35 deg turn against the MMG truth,
+         before and after, per seed.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import shipid  # noqa: E402
+from shipid.engine.metrics import track_metrics  # noqa: E402
+from shipid.engine.noise import NoiseModel  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data" / "kvlcc2_simman2008"
+MARIN_APPROACH = (1.19, 10.33)      # m/s, rps at model scale: the mean of the four MARIN runs
+VARIANTS = {"svd": None, "refined": {}, "refined mu=1e-2": {"weight": 1e-2},
+            "refined + rudder factor": {"factors": ("rudder_force",)},
+            "refined + rudder factor, mu=1e-2": {"factors": ("rudder_force",), "weight": 1e-2}}
+
+
+def _settings(spec):
+    base = {"factors": ()}
+    base.update(spec)
+    return shipid.RefineSettings(**base)
+
+
+def _os_errors(fit, tracks, ship):
+    out = []
+    for tv in shipid.validate(fit, tracks, ship=ship).tracks:
+        p = tv.run("prediction")
+        if p is None or p.diverged:
+            out.append(None)
+            continue
+        mo, po = tv.measured.get("overshoot_deg") or [], p.figures.get("overshoot_deg") or []
+        out.append([a - b for a, b in zip(po[:2], mo[:2])])
+    return out
+
+
+def _turns(fit, ship):
+    out = []
+    for side in ("starboard", "port"):
+        r = shipid.predict(fit, shipid.TurningCircle(35.0, side), ship=ship, speed=MARIN_APPROACH[0],
+                           rps=MARIN_APPROACH[1])
+        if r.diverged:
+            out.append(None)
+            continue
+        m = track_metrics(r.track, ship.L)
+        exits = dict(r.track.meta.extra).get("envelope_exits") or []
+        t_out = sum(e.get("duration_s", 0.0) for e in exits) if isinstance(exits, list) else float("nan")
+        out.append((m["advance_L"], m["transfer_L"], m["tactical_diameter_L"], t_out, float(r.track.data["t_s"].iloc[-1])))
+    return out
+
+
+def _hsva(ship):
+    files = sorted(DATA.glob("HSVA_*.dat"))
+    tracks = {p.stem.split("KVLCC2_")[1]: shipid.read_track(p, format="simman-hsva") for p in files}
+    return {k: v for k, v in tracks.items() if not k.endswith("_01")}
+
+
+def _fmt(e):
+    return "diverged" if e is None else f"{e[0]:+5.2f}/{e[1]:+5.2f}"
+
+
+def part_simman(sets):
+    if not DATA.is_dir():
+        print("(simman) skipped: ../shared/data/kvlcc2_simman2008 not present")
+        return
+    ship = shipid.load_ship("kvlcc2_simman")
+    hsva = _hsva(ship)
+    marin = [shipid.read_track(p) for p in sorted(DATA.glob("MARIN_*.dat"))]
+    own = [hsva[k] for k in ("Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S")]
+    print("\n(simman) fit on the 10 HSVA zig-zags (switch >= 5 deg); OS errors predicted - measured (deg), OS1/OS2")
+    print("  MARIN: " + ", ".join(t.name.replace("MARIN_FREE_KVLCC2_", "") for t in marin) +
+          "; turns at the MARIN approach: advance / transfer / TD in L (SIMMAN range: advance 3.02-3.10, "
+          "TD 3.07-3.33), time outside the fitted envelope")
+    for set_name in sets:
+        t0 = time.perf_counter()
+        base = shipid.fit(list(hsva.values()), ship, set_name)
+        t_fit = time.perf_counter() - t0
+        print(f"\n  set {set_name} (SVD fit {t_fit:.1f} s)")
+        for label, spec in VARIANTS.items():
+            info = ""
+            if spec is None:
+                fit = base
+            else:
+                out = shipid.refine(base, list(hsva.values()), ship=ship, settings=_settings(spec))
+                fit = out.fit
+                fac = ", ".join(f"{k} {v:.3f}" for k, v in fit.factors)
+                info = (f"{out.status}, objective {out.cost_before:.4g} -> {out.cost_after:.4g}, {out.seconds:.1f} s"
+                        + (f", {fac}" if fac else ""))
+            self_e = _os_errors(fit, own, ship)
+            self_mean = np.mean([abs(x) for e in self_e if e for x in e]) if all(self_e) else float("nan")
+            me = _os_errors(fit, marin, ship)
+            turns = _turns(fit, ship)
+            tt = "  ".join("diverged" if t is None else f"{t[0]:.2f}/{t[1]:.2f}/{t[2]:.2f} L, {t[3]:.0f} of {t[4]:.0f} s out"
+                           for t in turns)
+            print(f"    {label:<34} {info}")
+            print(f"      HSVA self mean |OS err| {self_mean:.2f} deg; MARIN " + "  ".join(_fmt(e) for e in me))
+            print(f"      turns stbd / port: {tt}")
+
+
+def part_loo(sets):
+    if not DATA.is_dir():
+        print("(loo) skipped: data not present")
+        return
+    ship = shipid.load_ship("kvlcc2_simman")
+    hsva = _hsva(ship)
+    keys = list(hsva)
+    print("\n(loo) HSVA leave-one-out: mean |OS1|, |OS2| error of the held-out zig-zag (deg), divergences")
+    for set_name in sets:
+        full = shipid.fit(list(hsva.values()), ship, set_name)
+        prov = dict(full.provenance)
+        fixed = dict(ridge=prov["ridge_used"], added_mass="ridge", added_mass_weight=prov["added_mass_weight"])
+        errs = {k: [] for k in VARIANTS}
+        div = dict.fromkeys(VARIANTS, 0)
+        for k in keys:
+            train = [hsva[j] for j in keys if j != k]
+            base = shipid.fit(train, ship, set_name, **fixed)
+            for label, spec in VARIANTS.items():
+                fit = base if spec is None else shipid.refine(base, train, ship=ship, settings=_settings(spec)).fit
+                e = _os_errors(fit, [hsva[k]], ship)[0]
+                if e is None:
+                    div[label] += 1
+                else:
+                    errs[label].append(e)
+        print(f"  set {set_name} (SVD options fixed at the full-set choice: {fixed})")
+        for label in VARIANTS:
+            e = np.abs(np.array(errs[label]))
+            print(f"    {label:<34} OS1 {e[:, 0].mean():.2f}  OS2 {e[:, 1].mean():.2f}  both {e.mean():.2f}  "
+                  f"diverged {div[label]}")
+
+
+def part_dgps(seeds):
+    ship = shipid.load_ship("kvlcc2")
+    sim = lambda m: shipid.simulate(ship, m, dt=0.5).track  # noqa: E731
+    tracks = [sim(shipid.ZigZag(a, first=s)) for a in (10.0, 20.0) for s in ("starboard", "port")]
+    tracks.append(sim(shipid.TurningCircle(35.0, "starboard")))
+    truth = track_metrics(sim(shipid.TurningCircle(35.0)), ship.L)["tactical_diameter_L"]
+    print(f"\n(dgps) MMG KVLCC2, DGPS 1 m / 0.3 deg / 1 Hz; 10/10 + 20/20 both sides + 35 deg turn; truth TD {truth:.4f} L")
+    print("  seed | TD err % SVD | refined | status | refine s")
+    rows = []
+    for seed in range(seeds):
+        noisy = [NoiseModel.preset("dgps", rate_hz=1.0, seed=1000 * seed + k).apply(tr) for k, tr in enumerate(tracks)]
+        base = shipid.fit(noisy, ship)
+        out = shipid.refine(base, noisy, ship=ship, settings=_settings({}))
+        tds = []
+        for f in (base, out.fit):
+            r = shipid.predict(f, shipid.TurningCircle(35.0), ship=ship)
+            tds.append(float("nan") if r.diverged else (track_metrics(r.track, ship.L)["tactical_diameter_L"] / truth - 1) * 100)
+        rows.append(tds)
+        print(f"  {seed:4d} | {tds[0]:+12.2f} | {tds[1]:+7.2f} | {out.status:<8} | {out.seconds:6.1f}", flush=True)
+    a = np.array(rows)
+    for j, lab in enumerate(("SVD", "refined")):
+        ok = np.isfinite(a[:, j])
+        print(f"  {lab:<8} mean {np.nanmean(a[:, j]):+.2f} %, std {np.nanstd(a[:, j]):.2f} %, within 3 %: "
+              f"{int(np.sum(np.abs(a[ok, j]) <= 3))}/{seeds}, diverged {int(np.sum(~ok))}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("simman", "loo", "dgps", "all"), default="all")
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--sets", default="lar35+Yuu,Nuu;lar35", help="term sets, separated by ';'")
+    args = ap.parse_args()
+    sets = [s for s in args.sets.split(";") if s]
+    warnings.simplefilter("ignore")
+    if args.part in ("simman", "all"):
+        part_simman(sets)
+    if args.part in ("loo", "all"):
+        part_loo(sets)
+    if args.part in ("dgps", "all"):
+        part_dgps(args.seeds)
+
+
+if __name__ == "__main__":
+    main()

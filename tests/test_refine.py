@@ -1,0 +1,191 @@
+"""Output-error refinement (engine/refine): what it must do on clean MMG truth, the factors' round
+trip through coefficient files, the fallback to the SVD set, and the command line.
+
+Clean truth (the issue's target): KVLCC2 zig-zags simulated with the MMG model, fitted with lar35
+(h = 1 s, the thesis' step); the refinement minimises the replay error of those same zig-zags.  Its
+predictions of the manoeuvres nobody fitted (35 deg turns, and the zig-zags themselves at the
+standard condition) must never be worse than the SVD set's by more than 0.5 % of the tactical
+diameter or 0.2 deg of an overshoot: the refinement is regularised towards the SVD solution and
+may only trade equation error for simulation error, not make the model worse where it is right.
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import warnings
+
+import pytest
+
+import shipid
+from shipid.engine.errors import InputError, ShipidWarning
+from shipid.engine.factors import apply_factors, check_factors
+from shipid.engine.metrics import track_metrics
+
+STANDARD = [("turn", shipid.TurningCircle(35.0, "starboard")), ("turn", shipid.TurningCircle(35.0, "port")),
+            ("zz", shipid.ZigZag(10.0, 10.0, "starboard")), ("zz", shipid.ZigZag(20.0, 20.0, "port"))]
+
+
+def _figures(ship, model=None):
+    """TD in L of the turns and the first two overshoots (deg) of the zig-zags."""
+    out = []
+    for kind, man in STANDARD:
+        res = shipid.simulate(ship, man) if model is None else shipid.predict(model, man, ship=ship)
+        assert not res.diverged
+        m = track_metrics(res.track, ship.L)
+        out.append(("td", m["tactical_diameter_L"]) if kind == "turn" else ("os", m["overshoot_deg"][:2]))
+    return out
+
+
+def _assert_not_worse(ship, svd, refined):
+    truth, before, after = _figures(ship), _figures(ship, svd), _figures(ship, refined)
+    for (kind, t), (_, b), (_, a) in zip(truth, before, after):
+        if kind == "td":
+            eb, ea = abs(b / t - 1) * 100, abs(a / t - 1) * 100
+            assert ea <= eb + 0.5, f"TD error {eb:.2f} % -> {ea:.2f} %"
+        else:
+            for tt, bb, aa in zip(t, b, a):
+                assert abs(aa - tt) <= abs(bb - tt) + 0.2, f"overshoot error {bb - tt:+.2f} -> {aa - tt:+.2f} deg"
+
+
+def _zigzags(ship, dt):
+    mans = [shipid.ZigZag(a, a, s) for a in (10.0, 20.0) for s in ("starboard", "port")]
+    return [shipid.simulate(ship, m, dt=dt, name=f"zz_{m.rudder_deg:g}_{m.first}").track for m in mans]
+
+
+@pytest.fixture(scope="module")
+def kvlcc2_case():
+    ship = shipid.load_ship("kvlcc2")
+    tracks = _zigzags(ship, 1.0)
+    svd = shipid.fit(tracks, ship, "lar35", h=1.0)
+    out = shipid.refine(svd, tracks, ship=ship)
+    return ship, tracks, svd, out
+
+
+def test_clean_kvlcc2_refinement_never_worse_than_svd(kvlcc2_case):
+    ship, _, svd, out = kvlcc2_case
+    assert out.accepted, out.reason
+    assert out.cost_after < out.cost_before
+    assert len(out.tracks) == 4 and all(te.segments >= 2 for te in out.tracks)
+    _assert_not_worse(ship, svd, out.fit)
+    prov = dict(out.fit.provenance)["refine"]
+    assert prov["status"] == "accepted" and prov["objective_after"] < prov["objective_before"]
+    assert [c[0] for c in out.checks] and not any(c[1] for c in out.checks)
+
+
+def test_clean_second_ship_refinement_never_worse_than_svd():
+    """The same on a differently proportioned ship file (tests/ships/ferry.toml): nothing KVLCC2-specific."""
+    from pathlib import Path
+
+    ship = shipid.load_ship(str(Path(__file__).parent / "ships" / "ferry.toml"))
+    dt = round(ship.L / ship.approach_speed / 20, 2)
+    tracks = _zigzags(ship, dt)
+    svd = shipid.fit(tracks, ship, "lar35")
+    out = shipid.refine(svd, tracks, ship=ship)
+    assert out.cost_after <= out.cost_before
+    _assert_not_worse(ship, svd, out.fit)
+
+
+def test_factors_round_trip_and_apply_in_predictions(kvlcc2_case, tmp_path):
+    ship, _, _, out = kvlcc2_case
+    from dataclasses import replace
+
+    strong = replace(out.fit, factors=(("rudder_force", 1.3),))
+    path = shipid.write_coefficients(strong, tmp_path / "c.json")
+    back = shipid.read_coefficients(path)
+    assert back.factors == (("rudder_force", 1.3),)
+    # the factor is used by every prediction: a 30 % stronger rudder turns tighter
+    td = [track_metrics(shipid.predict(f, shipid.TurningCircle(35.0)).track, ship.L)["tactical_diameter_L"]
+          for f in (replace(strong, factors=()), back)]
+    assert td[1] < 0.97 * td[0]
+    # and it is the ship file's rudder model multiplied: F_N scales with f_alpha
+    assert apply_factors(ship, {"rudder_force": 1.3}).rudder.f_alpha == pytest.approx(1.3 * ship.rudder.f_alpha)
+    doc = json.loads(path.read_text())
+    doc["factors"] = {"rudder_force": "big"}
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="field 'factors'.*rudder_force"):
+        shipid.read_coefficients(bad)
+    with pytest.raises(InputError, match="unknown factor"):
+        check_factors({"rudder": 1.0})
+    with pytest.raises(InputError, match="outside"):
+        check_factors({"wake": 50.0})
+
+
+def test_unstable_set_is_reported_and_rejected_not_crashed(kvlcc2_case, monkeypatch):
+    """A set that diverges in segments: the divergences are reported with their times; if the
+    refined set's standard manoeuvres diverge, the SVD set comes back with the reason."""
+    from dataclasses import replace
+
+    import shipid.engine.refine.core as core
+
+    ship, tracks, svd, _ = kvlcc2_case
+    coeffs = dict(svd.coefficients)
+    for name in ("Nur", "Nuur"):                 # yaw damping of the wrong sign: unstable in yaw
+        coeffs[name] = -3.0 * coeffs[name]
+    bad = replace(svd, coefficients=tuple(coeffs.items()))
+    out = shipid.refine(bad, tracks, ship=ship, max_iter=3, factors=())
+    assert any(te.diverged_before for te in out.tracks)
+    assert all(math.isfinite(v) for te in out.tracks for v in te.before.values())
+    monkeypatch.setattr(core, "_standard_checks", lambda *a: [("35 deg turn to port", True, "speed above 3 U")])
+    with pytest.warns(ShipidWarning, match="refinement rejected: standard manoeuvre"):
+        out = shipid.refine(svd, tracks[:2], ship=ship, max_iter=4, factors=())
+    assert not out.accepted and out.fit is svd and "35 deg turn to port" in out.reason
+
+
+def test_settings_are_checked():
+    with pytest.raises(InputError, match="weight"):
+        shipid.RefineSettings(weight=-1.0).validated()
+    with pytest.raises(InputError, match="unknown factor"):
+        shipid.RefineSettings(factors=("rudder",)).validated()
+
+
+def test_cli_fit_refine(tmp_path):
+    out = tmp_path / "c.json"
+    tracks = [str(p) for p in sorted(shipid.sample_tracks_dir().glob("zigzag_10*.csv"))]
+    cmd = [sys.executable, "-m", "shipid", "fit", *tracks, "--set", "linear", "--h", "1", "--refine",
+           "--refine-iterations", "6", "--refine-factors", "rudder_force", "--out", str(out)]
+    with warnings.catch_warnings():
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "multiple-shooting RMS per track" in proc.stdout
+    doc = json.loads(out.read_text())
+    ref = doc["provenance"]["refine"]
+    assert ref["status"] in ("accepted", "no improvement", "rejected")
+    if ref["status"] == "accepted":
+        assert "rudder_force" in doc["factors"]
+    bad = subprocess.run(cmd[:-2] + ["--refine-weight", "-1", "--out", str(tmp_path / "d.json")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "shipid: error:" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_sensitivity_jacobian_matches_central_differences():
+    """The compiled forward sensitivities (variational equations riding on the same RK4 steps) give
+    the Jacobian of the objective; central differences of the objective itself, step 1e-5 in the
+    scaled parameters, agree to their truncation error (~1e-5 relative per column here), for hull
+    coefficients and the rudder-force factor; the wake factor's column is the forward-difference one."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    from shipid.engine.refine.core import _jacobian, _problem
+    from shipid.engine.regression.data import regression_data
+
+    ship = shipid.load_ship("kvlcc2")
+    tracks = [t for t in shipid.read_tracks(shipid.sample_tracks_dir()) if t.name.startswith("zigzag_10")]
+    res = shipid.fit(tracks, ship, "lar35", h=1.0)
+    prob = _problem(res, tracks, ship, regression_data(tracks, ship, res.settings),
+                    shipid.RefineSettings(factors=("rudder_force", "wake")))
+    p = np.random.default_rng(1).normal(0.0, 0.05, len(prob.names))
+    with ThreadPoolExecutor(2) as pool:
+        f0, J = _jacobian(prob, p, pool)
+    r0, _ = prob.simulate(p)
+    assert np.allclose(prob.vector(p, r0), f0, rtol=1e-12, atol=1e-15)   # the same residuals as the shooting
+    for j in range(p.size):
+        q1, q2 = p.copy(), p.copy()
+        q1[j] += 1e-5
+        q2[j] -= 1e-5
+        col = (prob.vector(q1, prob.simulate(q1)[0]) - prob.vector(q2, prob.simulate(q2)[0])) / 2e-5
+        err = np.abs(J[:, j] - col).max() / np.abs(col).max()
+        assert err < 1e-4, f"{prob.names[j]}: relative error {err:.2e}"
