@@ -39,15 +39,13 @@ from shipid.engine.noise import NoiseModel  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "kvlcc2_simman2008"
 MARIN_APPROACH = (1.19, 10.33)      # m/s, rps at model scale: the mean of the four MARIN runs
-VARIANTS = {"svd": None, "refined": {}, "refined mu=1e-2": {"weight": 1e-2},
-            "refined + rudder factor": {"factors": ("rudder_force",)},
-            "refined + rudder factor, mu=1e-2": {"factors": ("rudder_force",), "weight": 1e-2}}
+VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
+            "refined, no factor": {"factors": ()}, "refined, mu 1e-3": {"weight": 1e-3},
+            "refined, mu 1e-3, no factor": {"weight": 1e-3, "factors": ()}}
 
 
 def _settings(spec):
-    base = {"factors": ()}
-    base.update(spec)
-    return shipid.RefineSettings(**base)
+    return shipid.RefineSettings(**spec)
 
 
 def _os_errors(fit, tracks, ship):
@@ -72,7 +70,7 @@ def _turns(fit, ship):
             continue
         m = track_metrics(r.track, ship.L)
         exits = dict(r.track.meta.extra).get("envelope_exits") or []
-        t_out = sum(e.get("duration_s", 0.0) for e in exits) if isinstance(exits, list) else float("nan")
+        t_out = sum(e["t_end_s"] - e["t_start_s"] for e in exits) if isinstance(exits, list) else float("nan")
         out.append((m["advance_L"], m["transfer_L"], m["tactical_diameter_L"], t_out, float(r.track.data["t_s"].iloc[-1])))
     return out
 
