@@ -10,6 +10,7 @@ Modules, one concern each:
     results    the results panel (coefficients, SVD, manoeuvre, forces)
     figures    plotly figures and HTML tables: pure functions of engine results
     scene      the plan view in the 3-D scene (north up, metres)
+    refinement background output-error refinement (RefineJob) and hand tuning (tune_fit)
     report     self-contained HTML report (plotly.js embedded)
     snapshot   PNG of the plan view
 """

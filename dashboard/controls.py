@@ -14,8 +14,8 @@ from viser._gui_handles import UploadedFile
 
 from shipid.engine.errors import InputError
 from shipid.engine.options import option_of
-from shipid.engine.regression import FitSettings, reference_primed
 from shipid.engine.refine.settings import RefineSettings
+from shipid.engine.regression import FitSettings, reference_primed
 from shipid.engine.regression.terms import display_name, parse_term, preset, preset_names, si_unit
 
 from .figures import pretty_unit
@@ -151,7 +151,7 @@ class Controls:
                 hint="sign convention of an uploaded shipid CSV without sidecar: positive rudder turns to "
                      "starboard (shipid, MMG) or to port (converted on loading). SIMMAN .dat files are detected.")
             self.upload_scale = gui.add_number(
-                "CSV scale 1:", float(ship.scale), min=1.0, max=1000.0, step=0.001,
+                "CSV model scale λ", float(ship.scale), min=1.0, max=1000.0, step=0.001,
                 hint="model scale of an uploaded shipid CSV without sidecar (1 = full scale; default the ship's). "
                      "A sidecar (upload <name>.meta.json first) or a SIMMAN file says its own; a track at another "
                      "scale than the ship is Froude-scaled to it")

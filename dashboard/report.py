@@ -141,7 +141,8 @@ def build_report(session) -> str:
         "<h2>Coefficients" + (" — hand-tuned set" if "hand_tuned" in dict(r.fit.provenance) else "")
         + (" (refined)" if "refine" in dict(r.fit.provenance) else "") + "</h2>",
         F.set_banner_html(r.fit, r.refine), F.coefficient_table_html(r.fit, ship),
-        *(["<h2>Refinement</h2>", F.refinement_html(r.refine)] if r.refine is not None else []), F.reference_forces_html(r.reference_forces),
+        F.reference_forces_html(r.reference_forces),
+        *(["<h2>Refinement</h2>", F.refinement_html(r.refine)] if r.refine is not None else []),
         "<h2>SVD diagnostics</h2>", F.diagnostics_html(r.fit), divs[1], _md_to_html(F.weak_directions_markdown(r.fit, r.weak)),
         *(["<h2>Baseline vs current</h2>", _baseline(session, r)] if session.baseline is not None else []),
         f"<h2>Prediction: {html.escape(r.reference_label)}</h2>",

@@ -652,3 +652,121 @@ def test_hand_tuning_rescales_records_provenance_and_marks_the_report(session):
     assert session.wait_idle(10) and not session.settings.scales
     assert session.result.fit is session.result.svd_fit
     assert session.result.metrics_pred["tactical_diameter_L"] == pytest.approx(td0)
+
+
+# ---------------------------------------------------------------------------------- measured tracks
+
+def _model_scale_zigzags():
+    import shipid
+    ship = shipid.load_ship("kvlcc2_simman")
+    out = []
+    for a, side in ((10, "starboard"), (20, "port")):
+        res = shipid.simulate(ship, shipid.ZigZag(float(a), float(a), side), dt=0.05, name=f"zz{a}{side[0]}")
+        out.append((a, side, res.track))
+    return ship, out
+
+
+def _write_hsva(path, track):
+    """A synthetic HSVA SIMMAN 2008 file (4 header lines, 12 columns, rudder positive to port)."""
+    d = track.data.iloc[::2]
+    psi = d["psi_rad"].to_numpy()
+    u, v = d["u_mps"].to_numpy(), d["v_mps"].to_numpy()
+    xd, yd = u * np.cos(psi) - v * np.sin(psi), u * np.sin(psi) + v * np.cos(psi)
+    lines = [" HSVA, experimental data CPMC", " KVLCC2", " Z synthetic", " Time series of motions"]
+    for k, (_, row) in enumerate(d.iterrows()):
+        vals = [row["t_s"], row["x_m"], row["y_m"], math.degrees(row["psi_rad"]), xd[k], yd[k],
+                math.degrees(row["r_radps"]), 0.0, -math.degrees(row["delta_rad"]), row["n_rps"], 40.0, 1.0]
+        lines.append(" ".join(f"{v:18.9f}" for v in vals))
+    path.write_text("\n".join(lines) + "\n", encoding="cp1252")
+
+
+def test_tracks_folder_of_simman_dat_files_and_mapped_csvs(tmp_path):
+    """`shipid dashboard --tracks DIR` on a folder of SIMMAN .dat files beside an open-water table
+    and a README (skipped with a notice), and on a folder of logs read through a column mapping."""
+    import warnings
+
+    from shipid.engine.errors import ShipidWarning
+    from shipid.engine.io.mapped import ColumnMapping, ColumnSpec
+
+    ship, runs = _model_scale_zigzags()
+    sim = tmp_path / "simman"
+    sim.mkdir()
+    for a, side, tr in runs:
+        _write_hsva(sim / f"HSVA_CPMC_KVLCC2_Z_{a}_{a}_{side[0].upper()}.dat", tr)
+    (sim / "kvlcc2_model_propeller_open_water.csv").write_text("J,KT,KQ\n0.1,0.3,0.04\n0.2,0.27,0.035\n")
+    (sim / "README.md").write_text("data\n")
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always", ShipidWarning)
+        ship2, tracks = load_inputs(sim, None)
+    assert ship2.name == "kvlcc2_simman" and ship2.scale == ship.scale
+    assert sorted(t.name for t in tracks) == ["HSVA_CPMC_KVLCC2_Z_10_10_S", "HSVA_CPMC_KVLCC2_Z_20_20_P"]
+    assert all(t.meta.scale == ship.scale for t in tracks)
+    assert any("open_water" in str(x.message) and "skipped" in str(x.message) for x in w)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    d = Dashboard(server, tracks, ship2)
+    try:
+        s = d.new_session(server.gui, server.scene)
+        assert s.wait_idle(60)
+        assert s.result.fit is not None
+        for b in s.controls.track_boxes.values():
+            b.value = True
+        assert s.wait_idle(60)
+        assert s.result.fit is not None and set(s.result.settings.tracks) == {t.name for t in tracks}
+        # the delta sign of the port-positive files was converted: the fitted rudder response is a turn
+        assert s.result.prediction is not None and not s.result.prediction.diverged
+        s.close()
+    finally:
+        d.close()
+        server.stop()
+    # mapped logs: a folder of another layout opens with a mapping
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for a, side, tr in runs:
+        dd = tr.data.iloc[::4]
+        rows = [f"{r.t_s:.3f},{r.y_m:.4f},{r.x_m:.4f},{math.degrees(r.psi_rad):.5f},{-math.degrees(r.delta_rad):.4f},"
+                f"{r.n_rps * 60:.3f}" for r in dd.itertuples()]
+        (logs / f"trial_{a}{side[0]}.csv").write_text("\n".join(["time,east,north,hdg,rud,rpm"] + rows) + "\n")
+    mapping = ColumnMapping(t=ColumnSpec("time", "s"), x=ColumnSpec("north", "m"), y=ColumnSpec("east", "m"),
+                            psi=ColumnSpec("hdg", "deg"), delta=ColumnSpec("rud", "deg"), n=ColumnSpec("rpm", "rpm"),
+                            rudder_sign="port", max_gap_s=5.0, scale=ship.scale)
+    ship3, mapped = load_inputs(logs, "kvlcc2_simman", mapping)
+    assert len(mapped) == 2 and all(len(t.data) > 100 for t in mapped)
+    np.testing.assert_allclose(mapped[0].data["x_m"].to_numpy()[:50], runs[0][2].data["x_m"].to_numpy()[::4][:50],
+                               atol=1e-3)
+
+
+SHARED_DATA = __import__("pathlib").Path(__file__).resolve().parents[1].parent / "shared" / "data" / "kvlcc2_simman2008"
+
+
+@pytest.mark.skipif(not SHARED_DATA.is_dir(), reason="SIMMAN 2008 data folder not present")
+@pytest.mark.filterwarnings("ignore::shipid.engine.errors.ShipidWarning")     # the skipped files' notices
+def test_the_simman_folder_opens():
+    ship, tracks = load_inputs(SHARED_DATA, None)
+    assert ship.name == "kvlcc2_simman" and len([t for t in tracks if t.name.startswith("HSVA")]) == 13
+
+
+def test_upload_with_sidecar_and_a_model_scale(session, tmp_path):
+    """A model-scale CSV uploaded with its sidecar, or alone with 'CSV model scale λ' set, is read at its
+    scale and Froude-scaled to the (full-scale) ship; alone at the default scale it is taken at the
+    ship's scale, never silently as another."""
+    import shipid
+    model = shipid.load_ship("kvlcc2_simman")
+    tr = shipid.simulate(model, shipid.ZigZag(10.0, 10.0, "starboard"), dt=0.05, name="model_zz").track
+    assert tr.meta.scale == pytest.approx(45.714)
+    path = write_track(tr, tmp_path / "model_zz.csv")
+    side = tmp_path / "model_zz.meta.json"
+    assert session.add_upload("model_zz.meta.json", side.read_bytes()) is None
+    assert session.notifications[-1][0] == "Sidecar kept"
+    name = session.add_upload("model_zz.csv", path.read_bytes())
+    got = session.tracks[name]
+    assert got.meta.scale == 1.0 and ("Track scaled" in [t for t, _ in session.notifications])
+    k = 45.714
+    assert got.data["x_m"].iloc[-1] == pytest.approx(tr.data["x_m"].iloc[-1] * k, rel=1e-6)
+    assert got.data["t_s"].iloc[-1] == pytest.approx(tr.data["t_s"].iloc[-1] * math.sqrt(k), rel=1e-6)
+    # the same CSV alone, its scale given in the control
+    session.controls.upload_scale.value = 45.714
+    name2 = session.add_upload("model_zz.csv", path.read_bytes(), scale=float(session.controls.upload_scale.value))
+    assert session.tracks[name2].data["x_m"].iloc[-1] == pytest.approx(got.data["x_m"].iloc[-1], rel=1e-6)
+    # alone at the ship's scale (the default): taken as the ship's scale
+    name3 = session.add_upload("model_zz.csv", path.read_bytes())
+    assert session.tracks[name3].data["x_m"].iloc[-1] == pytest.approx(tr.data["x_m"].iloc[-1], rel=1e-9)

@@ -169,7 +169,9 @@ def served(inputs):
     ship, tracks = inputs
     port = free_port()
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-    dash = Dashboard(server, tracks, ship, limits=Limits(max_sessions=3, max_upload_bytes=1 * MB))
+    # (a notice per control is checked: ~150 controls with the hand-tuning sliders, more than the
+    # default burst of 100 rejection notices per 10 s, which bounds a flood, not this test)
+    dash = Dashboard(server, tracks, ship, limits=Limits(max_sessions=3, max_upload_bytes=1 * MB, notify_burst=400))
     yield port, dash
     dash.close()
     server.stop()

@@ -3,8 +3,9 @@ package-dir mapping engine/ -> shipid.engine) must name each folder that holds a
 an installed shipid would miss it (the editable install used by the tests would not notice)."""
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 

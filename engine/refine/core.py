@@ -423,6 +423,8 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
 
         def jac(p):
             n_eval[0] += 1
+            if progress is not None:
+                progress(min(n_eval[0] / settings.max_iter, 0.99), f"refining: sensitivities {n_eval[0]}")
             return _jacobian(prob, p, pool)[1]
 
         sol = least_squares(fun, p0, jac=jac, method="lm", max_nfev=settings.max_iter, xtol=1e-6, ftol=1e-4,
@@ -459,6 +461,8 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
     elif not cost1 < cost0:
         status, reason = "no improvement", f"the objective did not decrease ({cost0:.4g} -> {cost1:.4g})"
     elif settings.check:
+        if progress is not None:
+            progress(0.99, "refining: checking the standard manoeuvres")
         checks = _standard_checks(refined, ship, tracks)
         bad = [c for c in checks if c[1]]
         if bad:
