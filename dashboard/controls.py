@@ -236,7 +236,18 @@ class Controls:
             self.b_csv = gui.add_button("Coefficients (CSV)")
             self.b_html = gui.add_button("HTML report", hint="self-contained: figures, tables, settings; opens offline")
             self.b_png = gui.add_button("Plan view (PNG)", hint="screenshot of the 3-D plan view")
-        for kind, button in (("json", self.b_json), ("csv", self.b_csv), ("html", self.b_html), ("png", self.b_png)):
+            from .screenshot import SCALES, SIZES
+            self.shot_size = gui.add_dropdown("Report size (px)", SIZES, initial_value=SIZES[0],
+                                              hint="logical size of the screenshot report, whatever the browser window")
+            self.shot_scale = gui.add_dropdown("Report scale", SCALES, initial_value=SCALES[0],
+                                               hint="pixels per logical pixel (2× for a sharp print or a HiDPI screen)")
+            self.b_shot = gui.add_button("Screenshot report (PNG)",
+                                         hint="the whole dashboard view (plan, IMO and coefficient tables, singular "
+                                              "values, force summary) drawn on the server at the chosen size")
+        for h in (self.shot_size, self.shot_scale):
+            self._bind(h, lambda e: None)        # read when the report is made
+        for kind, button in (("json", self.b_json), ("csv", self.b_csv), ("html", self.b_html), ("png", self.b_png),
+                             ("screenshot", self.b_shot)):
             self._bind(button, functools.partial(self._on_export, kind), click=True)
 
     # ---------------------------------------------------------------- helpers
@@ -270,7 +281,7 @@ class Controls:
 
     def _on_export(self, kind: str, event=None):
         label = {"json": "the coefficient JSON", "csv": "the coefficient CSV", "html": "the HTML report",
-                 "png": "the plan-view PNG"}[kind]
+                 "png": "the plan-view PNG", "screenshot": "the screenshot report"}[kind]
         self.s.submit(f"export:{kind}", lambda: self.s.export(kind), what=label)
 
     @staticmethod
@@ -343,8 +354,9 @@ class Controls:
                     for t in terms:
                         r = ref.get(t.name)
                         extra = f" · MMG reference {r:+.4g} (primed)" if r is not None else ""
-                        box = self.gui.add_checkbox(t.name, t.name in enabled,
-                                                    hint=f"{display_name(t.name, 'unicode')} [{pretty_unit(si_unit(t.name))}]{extra}")  # noqa: E501
+                        # typeset like the tables (Xᵤᵤ); the ASCII name (Xuu) is in the hint
+                        box = self.gui.add_checkbox(display_name(t.name, "unicode"), t.name in enabled,
+                                                    hint=f"{t.name} [{pretty_unit(si_unit(t.name))}]{extra}")
                         self._bind(box, lambda e: self._on_terms())
                         self.coef_boxes[t.name] = box
                         k = float(scales.get(t.name, 1.0))

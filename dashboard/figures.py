@@ -127,6 +127,9 @@ _TABLE_CSS = (
     ".sid-note{font-size:11px;color:#555;margin:4px 0 8px 0}"
     ".sid-nc{color:#868e96}"
     ".sid-banner{background:#fff4e6;border-left:4px solid #e8590c;padding:6px 8px;margin:4px 0 8px 0;font-size:12px}"
+    ".sid-t tr.sid-hl td{background:#fff3bf}.sid-t tr.sid-hl td:first-child{box-shadow:inset 4px 0 #f08c00}"
+    ".sid-w{color:#e67700;font-size:10.5px;font-weight:600}"
+    ".sid-hlnote{background:#fff9db;border-left:4px solid #f08c00;padding:5px 8px;margin:4px 0 6px 0;font-size:11.5px}"
     ".sid-err{background:#fff5f5;border-left:4px solid #c92a2a;padding:6px 8px;margin:4px 0 8px 0;font-size:12px}"
     "</style>")
 
@@ -171,21 +174,27 @@ def coefficient_rows(result, ship) -> list[dict]:
     return rows
 
 
-def coefficient_table_html(result, ship) -> str:
+def coefficient_table_html(result, ship, highlight=None) -> str:
     """The coefficient table.  Where every coefficient of the set has an MMG counterpart the Error
     column compares them one by one; otherwise the first-order equivalents are shown for
     orientation and the Error column is marked "not comparable" (the comparison is at force
-    level, `reference_forces_html`)."""
+    level, `reference_forces_html`).  highlight: a weak direction (`pipeline.Direction`) whose
+    coefficients are highlighted (rows of class ``sid-hl``, with their weight)."""
     if result is None:
         return _TABLE_CSS + "<div class='sid-err'>No fit: see the notification for the reason.</div>"
     from .pipeline import comparable_one_to_one
+    hl = ({n: w for n, w in highlight.weights} if highlight is not None else {})
     rows = coefficient_rows(result, ship)
     has_ref = any(r["ref"] is not None for r in rows)
     one_to_one = has_ref and comparable_one_to_one(result.names, ship)
     head = ["Coefficient", "Value (SI)", "Unit", "Primed ′", "Std. error (SI)"]
     if has_ref:
         head += ["Reference ′", "Error" if one_to_one else "Error: <span class='sid-nc'>not comparable</span>"]
-    out = [_TABLE_CSS, "<table class='sid-t'><thead><tr>", *[f"<th>{h}</th>" for h in head], "</tr></thead><tbody>"]
+    out = [_TABLE_CSS]
+    if highlight is not None:
+        out.append(f"<div class='sid-hlnote'>Highlighted: {html.escape(direction_label(highlight))} — the weight "
+                   "of each coefficient in the direction (primed, largest = 1) is shown after its name.</div>")
+    out += ["<table class='sid-t'><thead><tr>", *[f"<th>{h}</th>" for h in head], "</tr></thead><tbody>"]
     eq_now = None
     for r in rows:
         if r["equation"] != eq_now:
@@ -197,6 +206,9 @@ def coefficient_table_html(result, ship) -> str:
                        f" <span class='u'>— rank {e.rank}/{len(e.names)}, R² = {r2}</span></td></tr>")
         mark = (" <span title='part of an unresolved direction (see SVD tab)' style='color:#e67700'>⚠</span>"
                 if r["unresolved"] else "")
+        w = hl.get(r["name"]) if r["equation"] == (highlight.equation if highlight is not None else None) else None
+        if w is not None:
+            mark += f" <span class='sid-w'>{'−' if w < 0 else '+'}{abs(w):.2g}</span>"
         cells = [f"{display_name(r['name'], 'html')}{mark}", _fmt(r["value"]),
                  f"<span class='u'>{html.escape(pretty_unit(r['unit']))}</span>", _fmt(r["primed"]), _fmt(r["std_error"], 3)]
         if has_ref:
@@ -207,7 +219,8 @@ def coefficient_table_html(result, ship) -> str:
             else:
                 pct = r["err_pct"]
                 cells += [_fmt(r["ref"]), "–" if pct is None else f"<span class='{_err_class(pct)}'>{pct:+.1f} %</span>"]
-        out.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+        tr = (f"<tr class='sid-hl' data-coef='{html.escape(r['name'])}'>" if w is not None else "<tr>")
+        out.append(tr + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
     out.append("</tbody></table>")
     if one_to_one:
         note = ("Primed values: forces by ½ρLdU², moments by ½ρL²dU² (U = approach speed). Reference: the ship "
@@ -299,6 +312,12 @@ def direction_words(d) -> str:
     else:
         how = "determined"
     return f"{how}: {what}"
+
+
+def direction_label(d) -> str:
+    """A weak direction in one line (the SVD tab's highlight choice): equation, σᵢ/σ_max, coefficients."""
+    names = ", ".join(display_name(n, "unicode") + "′" for n, _ in d.weights[:6]) + (" …" if len(d.weights) > 6 else "")
+    return f"{'⚠ ' if d.discarded else ''}{d.equation} σ{str(d.index).translate(_SUB)}/σ_max = {_sci(d.rel)}: {names}"
 
 
 def weak_directions_markdown(result, weak=()) -> str:
@@ -522,9 +541,24 @@ def _si_scale(vmax: float, moment: bool) -> tuple[float, str]:
 EQ_TITLES = {"X": "Surge force X", "Y": "Sway force Y", "N": "Yaw moment N"}
 
 
-def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None = None) -> go.Figure:
+CURSOR_NAME = "time cursor"
+
+
+def time_cursor(t: float | None, t_range: tuple | None) -> list[dict]:
+    """The layout shapes of a vertical line at time t (the plan view's time slider); hidden when t
+    is outside `t_range` (layout shapes count in plotly's autorange: it would widen the axis)."""
+    if t is None or t_range is None:
+        return []
+    inside = t_range[0] - 1e-9 <= t <= t_range[1] + 1e-9
+    return [dict(type="line", name=CURSOR_NAME, xref="x", yref="paper", x0=float(t), x1=float(t), y0=0.0, y1=1.0,
+                 visible=bool(inside), layer="above", line=dict(color="#7048e8", width=1.5, dash="dot"))]
+
+
+def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None = None,
+                  cursor: float | None = None) -> go.Figure:
     """Per-coefficient contributions c_i·φ_i to one equation over time (thesis Figs. 8.9–8.16),
-    with the hull total, the known (propeller + rudder) force and the rigid-body side."""
+    with the hull total, the known (propeller + rudder) force and the rigid-body side; `cursor`:
+    a vertical line at that time (the time slider's)."""
     if not parts or eq not in parts:
         return _fig([], _base_layout(f"{EQ_TITLES[eq]} — no data"))
     df = parts[eq]
@@ -555,7 +589,8 @@ def forces_figure(parts: dict | None, eq: str, label: str = "", top: int | None 
     lay = _base_layout(title, hovermode="x", xaxis=dict(title=dict(text="t (s)")),
                        yaxis=dict(title=dict(text=f"{eq} contribution ({unit})")),
                        legend=dict(orientation="v", x=1.01, y=1.0, xanchor="left", font=dict(size=10)),
-                       margin=dict(l=62, r=8, t=36, b=40))
+                       margin=dict(l=62, r=8, t=36, b=40),
+                       shapes=time_cursor(cursor, (float(t[0]), float(t[-1])) if len(t) else None))
     return _fig(traces, lay)
 
 

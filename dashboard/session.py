@@ -212,6 +212,7 @@ class Session:
         self.view["time"] = float(t)
         with self._scene_lock:
             self.plan.set_time(float(t))
+        self.panel.set_cursor(float(t))
 
     def set_interval(self, interval: float) -> None:
         self.view["interval"] = float(interval)
@@ -603,7 +604,7 @@ class Session:
         from . import report, snapshot
         self.wait_idle(5.0)
         r = self.result
-        if kind in ("json", "csv", "html") and (r is None or r.fit is None):
+        if kind in ("json", "csv", "html", "screenshot") and (r is None or r.fit is None):
             raise InputError("nothing to export yet: the current settings give no fit")
         stem = f"{self.ship.name}_{r.settings.preset}" if r is not None else self.ship.name
         if kind == "json":
@@ -614,6 +615,12 @@ class Session:
             self.download(f"{stem}_report.html", report.build_report(self).encode())
         elif kind == "png":
             self.download(f"{stem}_plan_view.png", snapshot.plan_png(self))
+        elif kind == "screenshot":
+            from . import screenshot
+            size = screenshot.parse_size(self.controls.shot_size.value)
+            scale = screenshot.parse_scale(self.controls.shot_scale.value)
+            self.download(f"{stem}_dashboard_{size[0]}x{size[1]}@{scale:g}x.png",
+                          screenshot.screenshot_png(self, size, scale))
         else:
             raise InputError(f"unknown export '{kind}'")
 

@@ -25,34 +25,37 @@ def _font(size: int):
     return ImageFont.load_default()
 
 
-def _overlay(img: Image.Image, names, m_per_px: float | None, note: str, colors=None) -> Image.Image:
+def _overlay(img: Image.Image, names, m_per_px: float | None, note: str, colors=None, k: float = 1.0) -> Image.Image:
+    """Legend, north arrow and scale bar; k: the image's pixels per logical pixel (2 for a 2x PNG)."""
     d = ImageDraw.Draw(img)
-    f, fs = _font(15), _font(12)
-    x0, y0 = 14, 12
+    f, fs = _font(int(15 * k)), _font(int(12 * k))
+    x0, y0 = 14 * k, 12 * k
     colors = list(colors or (REF_RGB, PRED_RGB))
     names = list(names)[:len(colors)]
-    w = 14 + max(d.textlength(n, font=f) for n in names) + 56
-    h = 22 * len(names) + 22
-    d.rectangle([x0 - 6, y0 - 6, x0 + w, y0 + h], fill=(255, 255, 255), outline=(200, 200, 200))
+    w = 14 * k + max(d.textlength(n, font=f) for n in names) + 56 * k
+    w = max(w, d.textlength(note, font=fs) + 12 * k)
+    h = 22 * k * len(names) + 22 * k
+    d.rectangle([x0 - 6 * k, y0 - 6 * k, x0 + w, y0 + h], fill=(255, 255, 255), outline=(200, 200, 200))
     for i, (n, rgb) in enumerate(zip(names, colors)):
-        y = y0 + 10 + 22 * i
-        d.line([x0, y, x0 + 40, y], fill=rgb, width=4)
-        d.text((x0 + 48, y - 9), n, fill=(20, 20, 20), font=f)
-    d.text((x0, y0 + h - 18), note, fill=(90, 90, 90), font=fs)
+        y = y0 + 10 * k + 22 * k * i
+        d.line([x0, y, x0 + 40 * k, y], fill=rgb, width=int(4 * k))
+        d.text((x0 + 48 * k, y - 9 * k), n, fill=(20, 20, 20), font=f)
+    d.text((x0, y0 + h - 18 * k), note, fill=(90, 90, 90), font=fs)
     # north arrow
     W, H = img.size
-    ax, ay = W - 40, 30
-    d.polygon([(ax, ay - 16), (ax - 9, ay + 12), (ax, ay + 6), (ax + 9, ay + 12)], fill=(40, 40, 40))
-    d.text((ax - 5, ay + 14), "N", fill=(40, 40, 40), font=f)
+    ax, ay = W - 40 * k, 30 * k
+    d.polygon([(ax, ay - 16 * k), (ax - 9 * k, ay + 12 * k), (ax, ay + 6 * k), (ax + 9 * k, ay + 12 * k)],
+              fill=(40, 40, 40))
+    d.text((ax - 5 * k, ay + 14 * k), "N", fill=(40, 40, 40), font=f)
     if m_per_px and math.isfinite(m_per_px) and m_per_px > 0:
         length = nice_step(m_per_px * W / 4, 1)
         px = length / m_per_px
-        bx, by = W - 30 - px, H - 30
-        d.rectangle([bx - 8, by - 22, bx + px + 8, by + 8], fill=(255, 255, 255))
-        d.line([bx, by, bx + px, by], fill=(30, 30, 30), width=3)
-        d.line([bx, by - 6, bx, by + 4], fill=(30, 30, 30), width=2)
-        d.line([bx + px, by - 6, bx + px, by + 4], fill=(30, 30, 30), width=2)
-        d.text((bx + px / 2 - 20, by - 20), f"{length:g} m", fill=(30, 30, 30), font=fs)
+        bx, by = W - 30 * k - px, H - 30 * k
+        d.rectangle([bx - 8 * k, by - 22 * k, bx + px + 8 * k, by + 8 * k], fill=(255, 255, 255))
+        d.line([bx, by, bx + px, by], fill=(30, 30, 30), width=int(3 * k))
+        d.line([bx, by - 6 * k, bx, by + 4 * k], fill=(30, 30, 30), width=int(2 * k))
+        d.line([bx + px, by - 6 * k, bx + px, by + 4 * k], fill=(30, 30, 30), width=int(2 * k))
+        d.text((bx + px / 2 - 20 * k, by - 20 * k), f"{length:g} m", fill=(30, 30, 30), font=fs)
     return img
 
 
@@ -78,8 +81,9 @@ def _ticks(img: Image.Image, centre, mpp: float, step: float | None = None) -> N
     d.text((4, 90), "↑ x, north (m)", fill=(60, 60, 60), font=f)
 
 
-def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 1000)):
-    """Draw the plan (north up, equal scale) with PIL; returns (image, metres per pixel, centre)."""
+def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 1000), k: float = 1.0):
+    """Draw the plan (north up, equal scale) with PIL; returns (image, metres per pixel, centre).
+    k: pixels per logical pixel (margins, labels and line widths grow with it)."""
     W, H = size
     img = Image.new("RGB", size, (255, 255, 255))
     d = ImageDraw.Draw(img)
@@ -91,29 +95,29 @@ def rasterise(ref_df, pred_df, L: float, B: float, interval: float, size=(1400, 
     if not es:
         return img, 1.0, (0.0, 0.0)
     e0, e1, n0, n1 = min(es), max(es), min(ns), max(ns)
-    span = max((e1 - e0) / (W - 160), (n1 - n0) / (H - 200), 1e-6)
+    span = max((e1 - e0) / max(W - 160 * k, 16), (n1 - n0) / max(H - 200 * k, 16), 1e-6)
     mpp = span * 1.0
     ce, cn = (e0 + e1) / 2, (n0 + n1) / 2
 
     def px(e, n):
-        return (W / 2 + (e - ce) / mpp, H / 2 + 40 - (n - cn) / mpp)
+        return (W / 2 + (e - ce) / mpp, H / 2 + 40 * k - (n - cn) / mpp)
 
     step = nice_step(max(e1 - e0, n1 - n0), 8)
     for e in np.arange(math.floor((ce - W / 2 * mpp) / step) * step, ce + W / 2 * mpp, step):
         x, _ = px(e, cn)
         d.line([x, 0, x, H], fill=(225, 229, 233))
-        d.text((x + 2, H - 16), f"{e:.0f}", fill=(120, 120, 120), font=_font(11))
+        d.text((x + 2 * k, H - 16 * k), f"{e:.0f}", fill=(120, 120, 120), font=_font(int(11 * k)))
     for n in np.arange(math.floor((cn - H / 2 * mpp) / step) * step, cn + H / 2 * mpp, step):
         _, y = px(ce, n)
         d.line([0, y, W, y], fill=(225, 229, 233))
-        d.text((2, y + 2), f"{n:.0f}", fill=(120, 120, 120), font=_font(11))
+        d.text((2 * k, y + 2 * k), f"{n:.0f}", fill=(120, 120, 120), font=_font(int(11 * k)))
     for df, rgb, fill in ((ref_df, REF_RGB, REF_FILL), (pred_df, PRED_RGB, PRED_FILL)):
         if df is None or len(df) < 2:
             continue
         for poly in contour_polygons(df, L, B, interval):
             d.polygon([px(e, n) for e, n in poly], fill=fill, outline=rgb)
         pts = [px(e, n) for e, n in zip(df[C.Y].to_numpy()[::2], df[C.X].to_numpy()[::2])]
-        d.line(pts, fill=rgb, width=3)
+        d.line(pts, fill=rgb, width=max(1, int(3 * k)))
     return img, mpp, (ce, cn)
 
 

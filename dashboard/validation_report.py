@@ -154,3 +154,34 @@ def write_validation_png(val, ship, path, overwrite=False):
     tmp.write_bytes(validation_png(val, ship))
     tmp.replace(path)
     return path
+
+
+def heading_figure(tv):
+    """Measured vs predicted (and replayed) heading over time of one `TrackValidation` (None: empty)."""
+    traces = []
+    if tv is not None:
+        for lab, df in _frames(tv):
+            color, dash = _STYLE[lab]
+            y = np.unwrap(df[C.PSI].to_numpy()) * 180 / math.pi
+            traces.append(dict(type="scatter", x=df[C.T].to_numpy()[::2], y=y[::2], mode="lines", name=lab,
+                               line=dict(color=color, width=1.6, dash=dash)))
+    title = f"{tv.track}: heading, measured vs predicted" if tv is not None else "heading (press 'Validate')"
+    return _fig(traces, _base_layout(title, xaxis=dict(title=dict(text="t (s)")),
+                                     yaxis=dict(title=dict(text="ψ (deg)"))))
+
+
+def track_tables_html(val) -> str:
+    """One table per track: the engine's `Validation.table()` text of that track alone."""
+    if val is None:
+        return ""
+    from shipid.engine.validate import Validation
+
+    parts = [f"<p style='font-size:12px'>validation of <b>{html.escape(val.coefficients)}</b> "
+             f"(ship {html.escape(val.ship)}) on {len(val.tracks)} track(s): measured, prediction at the measured "
+             "condition, replay of the measured rudder and rps (differences in brackets)</p>"]
+    for tv in val.tracks:
+        text = Validation(val.coefficients, val.ship, (tv,)).table().split("\n", 2)[-1]
+        parts.append(f"<h4 style='margin:6px 0 2px 0'>{html.escape(tv.track)}</h4>"
+                     f"<pre style='font-size:10.5px;overflow-x:auto;background:#f6f6f6;padding:4px;margin:0'>"
+                     f"{html.escape(text)}</pre>")
+    return "".join(parts)

@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["load_ship", "read_track", "read_tracks", "write_track", "read_coefficients", "write_coefficients",
            "simulate", "metrics", "fit", "predict", "replay", "validate", "measured_condition", "sample_tracks_dir",
-           "ship_from_fit", "write_ship_file"]
+           "ship_from_fit", "write_ship_file", "bootstrap"]
 
 
 def load_ship(spec: "str | Path | Ship") -> "Ship":
@@ -432,6 +432,43 @@ def write_ship_file(coefficients: "FitResult | str | Path", path: "str | Path", 
 
     res = read_coefficients(coefficients) if isinstance(coefficients, (str, Path)) else coefficients
     return _write(res, _ship_of(res, ship), path, overwrite=overwrite, name=name)
+
+
+def bootstrap(fit_or_tracks, tracks=None, **kw):
+    """Bootstrap / Monte-Carlo ensemble of a fit: coefficient intervals and correlations, and
+    prediction bands of the IMO figures with the fraction of members that diverge.
+
+    Parameters
+    ----------
+    fit_or_tracks : FitResult or Track or sequence of Track
+        A fit (then give `tracks`, the tracks it was fitted on) or tracks (fitted first).
+    tracks : sequence of Track, optional
+        With a fit: its tracks.
+    **kw
+        ``n`` (members, >= 2), ``method`` ("noise" | "tracks" | "blocks"), ``level`` (0.9),
+        ``seed``, ``noise`` (NoiseModel), ``block_length``, ``manoeuvres``, ``dt``, ``workers``,
+        ``scheduler`` ("local" or "tcp://host:port"), ``ship``, ``terms`` and FitSettings fields;
+        see `shipid.engine.uncertainty.bootstrap` (and its module docstring for the schemes and the
+        block-length rule).
+
+    Returns
+    -------
+    Ensemble
+        ``.fit`` (the point fit holding ``.ensemble``; `write_coefficients` stores it),
+        ``.intervals()``, ``.correlation()``, ``.bands``, ``.summary()``.
+
+    Examples
+    --------
+    >>> import shipid
+    >>> tracks = [t for t in shipid.read_tracks(shipid.sample_tracks_dir()) if "zigzag" in t.name]
+    >>> ens = shipid.bootstrap(tracks, terms="linear", n=4, method="tracks", h=1.0,
+    ...                        manoeuvres=[shipid.ZigZag(10)])
+    >>> len(ens.fit.ensemble.members) + ens.fit.ensemble.failed
+    4
+    """
+    from .uncertainty import bootstrap as _bootstrap
+
+    return _bootstrap(fit_or_tracks, tracks, **kw)
 
 
 def _ship_of(result, ship, tracks=()):

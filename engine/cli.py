@@ -228,6 +228,7 @@ def cmd_fit(args):
         check_mappable(list(terms.names) + list(fixed or {}), f"--set {args.set}" + (" with --fix" if fixed else ""),
                        xg=settings.xg)
         check_output(args.ship_out, args.force)
+    n_boot = _check_bootstrap(args)
     tracks = _load_tracks(args.tracks, args.format, args.mapping)
     ship = resolve_ship(args.ship, tracks, check=False)      # fit() checks the tracks against it
     refined = None
@@ -242,6 +243,13 @@ def cmd_fit(args):
         result = refined.fit
     else:
         result = fit(tracks, ship, terms, settings, fixed=fixed, weights=weights, progress=_progress())
+    ensemble = None
+    if n_boot:
+        from .uncertainty import bootstrap
+
+        ensemble = bootstrap(result, tracks, ship=ship, n=n_boot, method=args.bootstrap_method, seed=args.seed,
+                             workers=args.workers, scheduler=args.scheduler)
+        result = ensemble.fit
     from .io.coeffile import to_csv, to_json
     from .io.output import write_files
 
@@ -254,9 +262,44 @@ def cmd_fit(args):
     print(result.summary())
     if refined is not None:
         print("\n" + refined.summary())
+    if ensemble is not None:
+        print("\n" + ensemble.summary())
     print(f"\nwrote {args.out}" + (f" and {args.ship_out} (the ship file with the identified MMG hull)"
                                    if args.ship_out else ""))
     return 0
+
+
+def _check_bootstrap(args) -> int:
+    """--bootstrap N (N >= 2) with its executor options, checked before any work; 0 when not asked."""
+    from .batch import check_executor
+
+    if args.bootstrap is None:
+        if args.workers is not None or args.scheduler is not None:
+            raise InputError("--workers and --scheduler go with --bootstrap N")
+        return 0
+    from .options import parse_int
+
+    n = parse_int(args.bootstrap, "--bootstrap")
+    if n < 2:
+        raise InputError(f"--bootstrap: the ensemble needs at least 2 members, got {n}")
+    if args.refine:
+        raise InputError("--bootstrap with --refine is not supported: the members would be SVD refits "
+                         "of a refined set")
+    workers = None if args.workers is None else parse_int(args.workers, "--workers")
+    if workers is not None and workers < 1:
+        raise InputError("--workers: must be >= 1")
+    args.workers = workers if workers is not None else (None if args.scheduler else 1)
+    if args.scheduler == "local" and workers is None:
+        args.workers = None
+    check_executor(args.workers, args.scheduler)
+    return n
+
+
+def _print_bands(result, ship, args, man, **kw) -> None:
+    from .uncertainty import bands_text, prediction_bands
+
+    bands = prediction_bands(result, [man], ship, dt=args.dt, **kw)
+    print(bands_text(bands, result.ensemble.level))
 
 
 def _used(res, ship, args, like=None) -> str:
@@ -287,6 +330,10 @@ def cmd_predict(args):
 
     check_output(args.out, args.force)
     result = load_fit(args.coeffs)
+    if args.bands and result.ensemble is None:
+        raise InputError(f"--bands: {args.coeffs} holds no bootstrap ensemble (fit it with --bootstrap N)")
+    if args.bands and args.replay:
+        raise InputError("--bands goes with --manoeuvre or --like (a replay has no IMO figures)")
     given = [o for o, v in (("--manoeuvre", args.manoeuvre), ("--replay", args.replay), ("--like", args.like)) if v]
     if len(given) > 1:
         raise InputError(f"give one of --manoeuvre, --replay, --like, not {' and '.join(given)}")
@@ -313,6 +360,9 @@ def cmd_predict(args):
         res = predict(result, ship, cond.manoeuvre, speed=cond.speed if args.speed is None else args.speed,
                       rps=cond.rps if args.rps is None else args.rps, rudder_rate=cond.rudder_rate,
                       duration=args.duration, dt=args.dt, method=args.method, name=Path(args.out).stem)
+        if args.bands:
+            _print_bands(result, ship, args, cond.manoeuvre, speed=cond.speed if args.speed is None else args.speed,
+                         rps=cond.rps if args.rps is None else args.rps, rudder_rate=cond.rudder_rate)
     else:
         if not args.manoeuvre:
             raise InputError("give --manoeuvre turning|zigzag|acceleration, --replay TRACK or --like TRACK")
@@ -320,6 +370,8 @@ def cmd_predict(args):
                            definition=dict(result.provenance).get("ship_definition"))
         res = predict(result, ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
                       dt=args.dt, method=args.method, name=Path(args.out).stem)
+        if args.bands:
+            _print_bands(result, ship, args, _manoeuvre(args), speed=args.speed, rps=args.rps)
     print(_used(res, ship, args, like=cond))
     return _finish_run(res, args, "fitted model")
 
@@ -406,6 +458,16 @@ def build_parser():
     from .refine import RefineSettings
 
     add_options(f, RefineSettings)
+    f.add_argument("--bootstrap", metavar="N", help="also an ensemble of N refits (>= 2): coefficient intervals "
+                   "and prediction bands, stored in the coefficient file (docs/identification.md#uncertainty)")
+    f.add_argument("--bootstrap-method", default="auto", choices=("auto", "tracks", "blocks", "noise"),
+                   help="resampling: whole tracks, time blocks of the tracks, or Monte-Carlo over the measurement "
+                        "noise on replayed tracks (default auto: tracks with 3 or more tracks, else blocks)")
+    f.add_argument("--seed", type=int, default=0, help="seed of the bootstrap ensemble (default 0)")
+    f.add_argument("--workers", metavar="N", help="with --bootstrap: local worker processes (default 1), or the "
+                   "Dask LocalCluster size with --scheduler local")
+    f.add_argument("--scheduler", metavar="tcp://HOST:PORT|local",
+                   help="with --bootstrap: run the members on this Dask scheduler (needs shipid[dask])")
     f.add_argument("--fix", metavar="COEFFS.json", help="sequential fit: fix coefficients of an earlier fit")
     f.add_argument("--fix-names", metavar="NAME,...", help="with --fix: only these coefficients")
     f.add_argument("--weights", metavar="W,W,...", help="row weight per track (default all 1)")
@@ -423,6 +485,8 @@ def build_parser():
     pr.add_argument("--replay", metavar="TRACK", help="replay this track's measured rudder and rps (instead of --manoeuvre)")
     pr.add_argument("--like", metavar="TRACK", help="the track's manoeuvre at its measured condition: approach speed, "
                                                    "rps, rudder rate, reversals past the switching heading")
+    pr.add_argument("--bands", action="store_true", help="also print the band of the IMO figures over the "
+                    "bootstrap ensemble the coefficient file holds (fit --bootstrap N)")
     _add_track_format_args(pr)
     pr.set_defaults(func=cmd_predict)
 

@@ -770,3 +770,164 @@ def test_upload_with_sidecar_and_a_model_scale(session, tmp_path):
     # alone at the ship's scale (the default): taken as the ship's scale
     name3 = session.add_upload("model_zz.csv", path.read_bytes())
     assert session.tracks[name3].data["x_m"].iloc[-1] == pytest.approx(tr.data["x_m"].iloc[-1], rel=1e-9)
+
+
+# ---------------------------------------------------------------------------------- time cursor, highlight, screenshot
+
+def _cursor(session, eq):
+    shapes = [s for s in session.figures[f"forces_{eq}"].layout.shapes if s.name == F.CURSOR_NAME]
+    assert len(shapes) == 1
+    return shapes[0]
+
+
+def _wait(cond, seconds=5.0):
+    import time
+    end = time.monotonic() + seconds
+    while not cond() and time.monotonic() < end:
+        time.sleep(0.02)
+    return cond()
+
+
+def test_time_slider_moves_the_cursor_of_the_force_plots(session):
+    """The force plots carry a vertical line at the time slider's time; a drag (a burst of values)
+    is throttled to a few sends and ends on the last value; outside the plotted time it is hidden."""
+    import time
+    t_end = float(session.result.forces["X"]["t_s"].iloc[-1])
+    assert all(_cursor(session, eq).x0 == 0.0 for eq in "XYN")
+    sends = session.panel.cursor_sends
+    for v in range(100, 600, 5):                          # 100 slider values in ~0.5 s
+        session.controls.time.value = float(v)
+        time.sleep(0.005)
+    assert _wait(lambda: _cursor(session, "N").x0 == 595.0)
+    for eq in "XYN":
+        c = _cursor(session, eq)
+        assert c.x0 == c.x1 == 595.0 and c.visible and c.yref == "paper"
+    n = session.panel.cursor_sends - sends
+    assert 1 <= n <= 20, n                                 # throttled, not one send per value
+    # a recompute keeps the cursor where the slider is
+    session.controls.coef_boxes["Yrrr"].value = False
+    assert session.wait_idle(10) and _cursor(session, "Y").x0 == 595.0
+    session.controls.coef_boxes["Yrrr"].value = True
+    session.controls.time.value = float(session.controls.time.max)
+    assert _wait(lambda: _cursor(session, "X").x0 == float(session.controls.time.max))
+    assert (_cursor(session, "X").visible is False) == (float(session.controls.time.max) > t_end + 1e-9)
+
+
+def test_choosing_a_weak_direction_highlights_its_coefficients(session):
+    import re
+    p = session.panel
+    opts = p.weak_pick.options
+    assert opts[0] == "(no highlight)" and len(opts) >= 1 + 9        # 3 per equation at least
+    assert "class='sid-hl'" not in session.figures["coefficients"]
+    label = next(o for o in opts if o.startswith("Y "))
+    p.weak_pick.value = label
+    assert session.wait_idle(10)
+    d = p.highlighted()
+    assert d is not None and d.equation == "Y" and F.direction_label(d) == label
+    html = session.figures["coefficients"]
+    rows = re.findall(r"<tr class='sid-hl' data-coef='(\w+)'>", html)
+    assert sorted(rows) == sorted(n for n, _ in d.weights) and len(rows) >= 2
+    assert "Highlighted: " in html and "Highlighted in the **Coefficients** tab" in p.weak_md.content
+    # the highlight follows refits of the same direction; choosing none clears it
+    session.controls.h.value = 2.0
+    assert session.wait_idle(10) and session.result.fit is not None
+    assert p.highlighted() is not None and "class='sid-hl'" in session.figures["coefficients"]
+    p.weak_pick.value = "(no highlight)"
+    assert session.wait_idle(10)
+    assert p.highlighted() is None and "class='sid-hl'" not in session.figures["coefficients"] and not p.weak_md.content
+    session.controls.h.value = 1.0
+    assert session.wait_idle(10)
+
+
+def test_screenshot_report_png_at_the_chosen_size(session):
+    """'Screenshot report (PNG)' draws the whole view on the server at the chosen size and scale,
+    without a browser; every region (header, tables, plan, singular values, forces) is drawn."""
+    from PIL import Image
+
+    from shipid.dashboard import screenshot as SH
+    session.controls.shot_size.value = "1920×1080"
+    session.controls.shot_scale.value = "2×"
+    session.export("screenshot")
+    name, png = session.downloads[-1]
+    assert name == "kvlcc2_lar35_dashboard_1920x1080@2x.png" and png[:8] == b"\x89PNG\r\n\x1a\n"
+    img = Image.open(io.BytesIO(png)).convert("RGB")
+    assert img.size == (3840, 2160)
+    a = np.asarray(img, int)
+    k, W, H = 2, 1920, 1080
+    lw, rw = int(SH.LEFT * W), int(SH.RIGHT * W)
+
+    def region(x0, y0, x1, y1):
+        return a[int(y0 * k):int(y1 * k), int(x0 * k):int(x1 * k)]
+
+    def near(r, rgb, tol=40):
+        return int((np.abs(r - np.array(rgb)).sum(axis=2) < tol).sum())
+
+    head = region(0, 0, W, SH.HEADER)
+    assert near(head, SH._BRAND) > 0.5 * head.shape[0] * head.shape[1]
+    assert near(head, (255, 255, 255), 60) > 500                       # the title text
+    regions = {"tables": region(0, 50, lw, H - 10), "plan": region(lw, 50, W - rw, H - 10),
+               "singular values": region(W - rw, 50, W, 50 + 0.38 * (H - 60)),
+               "forces": region(W - rw, 60 + 0.38 * (H - 60), W, H - 10)}
+    for what, r in regions.items():
+        ink = (r.sum(axis=2) < 600).mean()
+        assert ink > 0.01, (what, ink)                                  # not blank
+    assert near(regions["plan"], S.PRED_RGB) > 2000 and near(regions["plan"], S.REF_RGB) > 2000
+    for eq in "XYN":
+        rgb = tuple(int(F.EQ_COLORS[eq][i:i + 2], 16) for i in (1, 3, 5))
+        assert near(regions["forces"], rgb, 20) > 5000, eq             # the bars of each equation
+        assert near(regions["singular values"], rgb, 20) > 200, eq     # the singular values
+    # another size, 1x; a highlighted direction is shaded in the table
+    session.panel.weak_pick.value = session.panel.weak_pick.options[1]
+    assert session.wait_idle(10)
+    session.controls.shot_size.value = "1280×720"
+    session.controls.shot_scale.value = "1×"
+    session.export("screenshot")
+    img = Image.open(io.BytesIO(session.downloads[-1][1])).convert("RGB")
+    assert img.size == (1280, 720)
+    assert near(np.asarray(img, int)[:, :int(SH.LEFT * 1280)], SH._HL, 8) > 1000
+    session.panel.weak_pick.value = "(no highlight)"
+    with pytest.raises(ValueError, match="out of range"):
+        SH.screenshot_png(session, (5000, 3000), 2.0)
+
+
+def test_validation_tab_lists_measured_and_predicted_overshoots(session):
+    """'Validate on selected tracks' runs engine.validate in the background on the selected zig-zags
+    and turning circles; the tab's table has the engine's numbers (first overshoot measured and
+    predicted) and the heading plot shows measured vs predicted for the chosen track."""
+    from shipid.engine.validate import validate
+
+    p = session.panel
+    assert "validation" not in session.figures          # nothing computed before it is asked for
+    session.controls.coef_boxes["Xuu"].value = False     # an ordinary change does not validate
+    assert session.wait_idle(10) and p.validation is None
+    assert p.request_validation()
+    assert session.wait_tasks(60)
+    val = p.validation
+    assert val is not None
+    assert [t.track for t in val.tracks] == ["zigzag_10_10_starboard", "zigzag_20_20_starboard",
+                                             "turning_35_starboard"]
+    r = session.result
+    zz = session.tracks["zigzag_10_10_starboard"]
+    ref = validate(r.fit, [zz], session.ship).tracks[0]
+    m1 = ref.measured["overshoot_deg"][0]
+    p1 = ref.run("prediction").figures["overshoot_deg"][0]
+    html = session.figures["validation"]
+    assert "zigzag_10_10_starboard" in html and "overshoot 1 (deg)" in html
+    row = next(line for line in html.split("zigzag_10_10_starboard", 2)[-1].splitlines()
+               if "overshoot 1 (deg)" in line)
+    assert f"{m1:.2f}" in row and f"{p1:.2f}" in row and "measured" in html and "replay" in html
+    assert "tactical diameter (L)" in html and "RMS psi (deg)" in html and "RMS position (m)" in html
+    fig = session.figures["validation_heading"]
+    assert {t.name for t in fig.data} == {"measured", "prediction", "replay"}
+    p.val_pick.value = "turning_35_starboard"
+    assert session.figures["validation_heading"].layout.title.text.startswith("turning_35_starboard")
+    # a change of the set marks the validation out of date
+    session.controls.coef_boxes["Xuu"].value = True
+    assert session.wait_idle(10)
+    assert "changed since" in session.figures["validation_note"]
+
+
+def test_coefficient_checkboxes_are_typeset(session):
+    box = session.controls.coef_boxes["Xuu"]
+    assert box.label == display_name("Xuu", "unicode") == "Xᵤᵤ"
+    assert "Xuu" in box.hint

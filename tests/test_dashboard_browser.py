@@ -16,6 +16,8 @@ from urllib.parse import urlparse
 import numpy as np
 import pytest
 
+from shipid.engine.regression.terms import display_name
+
 pytestmark = pytest.mark.browser
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -92,7 +94,7 @@ def test_dashboard_in_headless_chromium(browser, served, tmp_path):
 
     # toggle a coefficient in the browser: the server refits, the plot follows
     page.get_by_role("tab", name="Model").click()
-    box = page.get_by_label("Xuu", exact=True)
+    box = page.get_by_label(display_name("Xuu", "unicode"), exact=True)
     assert box.is_checked()
     box.click()
     page.get_by_role("tab", name="SVD").click()
@@ -254,7 +256,7 @@ def test_baseline_envelope_and_force_summary(browser, served, tmp_path):
         assert session.baseline is not None
         page.get_by_role("tab", name="Model").click()
         for name in ("Yrrr", "Nrrr"):
-            page.get_by_label(name, exact=True).click()
+            page.get_by_label(display_name(name, "unicode"), exact=True).click()
             time.sleep(0.3)
         page.get_by_role("tab", name="Baseline").click()
         page.get_by_text("off now").first.wait_for(timeout=15_000)
@@ -451,7 +453,7 @@ def test_layout_at_1000x700_keeps_half_the_width_for_the_plan(browser, served, t
         assert h >= 400
         assert session.layout is not None and session.layout[2]          # results panel minimised
         page.get_by_role("tab", name="Model").click()
-        box = page.get_by_label("Xuu", exact=True)
+        box = page.get_by_label(display_name("Xuu", "unicode"), exact=True)
         box.click()
         end = time.monotonic() + 10
         while "Xuu" in session.settings.terms and time.monotonic() < end:
@@ -616,5 +618,126 @@ def test_slider_drag_changes_the_tactical_diameter_and_is_in_the_export(browser,
             time.sleep(0.05)
         assert not session.settings.scales and session.wait_idle(10)
         assert abs(session.result.metrics_pred["tactical_diameter_L"] - td0) < 1e-9
+    finally:
+        ctx.close()
+
+
+# ---------------------------------------------------------------------------------- time cursor, highlight, screenshot
+
+CURSOR_JS = """() => {
+  const out = {};
+  for (const gd of document.querySelectorAll('.js-plotly-plot')) {
+    const t = gd.layout && gd.layout.title && String(gd.layout.title.text);
+    if (!t || !/^(Surge force X|Sway force Y|Yaw moment N)/.test(t)) continue;
+    const s = (gd.layout.shapes || []).find(s => s.name === 'time cursor');
+    out[t[0] === 'S' && t[1] === 'u' ? 'X' : t[0] === 'S' ? 'Y' : 'N'] = s ? [s.x0, s.visible !== false] : null;
+  }
+  return out;
+}"""
+
+
+def _drag_slider(page, label, fraction, steps=10):
+    uid = page.locator("label").filter(has_text=label).first.get_attribute("for")
+    thumb = page.locator(f"[id='{uid}'] [role=slider]")
+    thumb.scroll_into_view_if_needed()
+    box = thumb.bounding_box()
+    track = page.locator(f"[id='{uid}'] .mantine-Slider-track").bounding_box()
+    x0, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x0, y)
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        page.mouse.move(x0 + k / steps * (track["x"] + fraction * track["width"] - x0), y)
+        time.sleep(0.05)
+    page.mouse.up()
+
+
+def test_time_slider_drag_moves_the_cursor_in_the_force_plots(browser, served, tmp_path):
+    """Dragging 'Time (s)' moves a vertical line in the three force plots (as plotly.js holds
+    them in the page) to the slider's time."""
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        page.get_by_role("tab", name="Forces").click()
+        page.wait_for_function(f"Object.keys(({CURSOR_JS})()).length === 3", timeout=15_000)
+        assert all(v is not None and v[0] == 0 for v in page.evaluate(CURSOR_JS).values())
+        _drag_slider(page, "Time (s)", 0.4)
+        end = time.monotonic() + 10
+        while session.view["time"] < 100 and time.monotonic() < end:
+            time.sleep(0.05)
+        t = session.view["time"]
+        assert 300 < t < 900, t
+        page.wait_for_function(f"Object.values(({CURSOR_JS})()).every(v => v && Math.abs(v[0] - {t}) < 1e-6)",
+                               timeout=10_000)
+        assert all(v[1] for v in page.evaluate(CURSOR_JS).values())       # visible
+        page.screenshot(path=str(tmp_path / "forces_time_cursor.png"))
+    finally:
+        ctx.close()
+
+
+def test_choosing_a_weak_direction_highlights_it_in_the_coefficient_table(browser, served, tmp_path):
+    """In the SVD tab choose one of the weakest directions under 'Highlight': the coefficient
+    table (Coefficients tab) shades exactly its coefficients."""
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        page.get_by_role("tab", name="SVD").click()
+        label = next(o for o in session.panel.weak_pick.options if o.startswith("N "))
+        page.get_by_label("Highlight", exact=True).click()
+        page.get_by_role("option", name=label, exact=True).click()
+        end = time.monotonic() + 10
+        while session.panel.highlighted() is None and time.monotonic() < end:
+            time.sleep(0.05)
+        d = session.panel.highlighted()
+        assert d is not None and d.equation == "N"
+        names = sorted(n for n, _ in d.weights)
+        page.get_by_text("Highlighted in the Coefficients tab").first.wait_for(timeout=10_000)
+        page.get_by_role("tab", name="Coefficients").click()
+        rows = page.locator("tr.sid-hl")
+        rows.first.wait_for(timeout=10_000)
+        got = sorted(rows.nth(i).get_attribute("data-coef") for i in range(rows.count()))
+        assert got == names and len(got) >= 2
+        bg = rows.first.locator("td").first.evaluate("e => getComputedStyle(e).backgroundColor")
+        assert bg == "rgb(255, 243, 191)"
+        page.screenshot(path=str(tmp_path / "weak_direction_highlight.png"))
+    finally:
+        ctx.close()
+
+
+def test_screenshot_report_download_is_independent_of_the_window(browser, served, tmp_path):
+    """In a 1000 x 700 window, 'Screenshot report (PNG)' downloads the whole view at 1920 x 1080, 2x."""
+    from PIL import Image
+    ctx, page, session = _open(browser, served, 1000, 700)
+    try:
+        page.get_by_role("tab", name="Export").click()
+        with page.expect_download(timeout=30_000) as dl:
+            page.get_by_role("button", name="Screenshot report (PNG)").click()
+        path = tmp_path / dl.value.suggested_filename
+        dl.value.save_as(path)
+        assert path.name.endswith("_dashboard_1920x1080@2x.png")
+        img = Image.open(path).convert("L")
+        assert img.size == (3840, 2160)
+        a = np.asarray(img)
+        for x0, x1 in ((0, 0.28), (0.28, 0.71), (0.71, 1.0)):           # tables, plan, charts: drawn
+            part = a[200:, int(x0 * 3840):int(x1 * 3840)]
+            assert (part < 200).mean() > 0.01
+    finally:
+        ctx.close()
+
+
+def test_validation_button_shows_the_side_by_side_table(browser, served, tmp_path):
+    """Validation tab: pressing 'Validate on selected tracks' shows the measured vs predicted vs
+    replayed table of each selected zig-zag / turning circle and the heading plot."""
+    ctx, page, session = _open(browser, served, 1600, 1000)
+    try:
+        page.get_by_role("tab", name="Validation").click()
+        page.get_by_role("button", name="Validate on selected tracks").click()
+        page.get_by_text("overshoot 1 (deg)").first.wait_for(timeout=30_000)
+        assert session.wait_tasks(30)
+        val = session.panel.validation
+        assert val is not None and {t.track for t in val.tracks} == {
+            "zigzag_10_10_starboard", "zigzag_20_20_starboard", "turning_35_starboard"}
+        page.get_by_text("tactical diameter (L)").first.wait_for(timeout=5_000)
+        page.wait_for_function("""() => [...document.querySelectorAll('.js-plotly-plot')].some(
+            g => g.layout && g.layout.title && String(g.layout.title.text).includes('heading, measured vs predicted'))""",
+                               timeout=15_000)
+        page.screenshot(path=str(tmp_path / "validation.png"))
     finally:
         ctx.close()

@@ -39,6 +39,7 @@ from shipid.dashboard.controls import track_label  # noqa: E402 - after the impo
 from shipid.dashboard.guard import Limits  # noqa: E402 - after the importorskips
 from shipid.engine.errors import InputError  # noqa: E402 - after the importorskips
 from shipid.engine.io import write_track  # noqa: E402 - after the importorskips
+from shipid.engine.regression.terms import display_name  # noqa: E402 - after the importorskips
 
 MB = 1024 * 1024
 CAMERA = {"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.0, 0.0, 5000.0],
@@ -244,7 +245,7 @@ def test_every_control_rejects_hostile_values(served):
             T = float(s.result.reference.data["t_s"].iloc[-1])
             await c.until(lambda: s.view["interval"] == 50.0 and len(s.plan.contours[0]) == int(T // 50) + 1,
                           what="valid interval drawn")
-            await c.update(c.uuid("Xuu"), {"value": False})
+            await c.update(c.uuid(display_name("Xuu", "unicode")), {"value": False})
             await c.until(lambda: "Xuu" not in s.settings.terms, what="valid checkbox")
             assert await asyncio.to_thread(s.wait_idle, 30)
             assert "Xuu" not in s.result.fit.names
@@ -431,7 +432,7 @@ def test_memory_returns_after_clients_leave(served):
     dash.limits = Limits(max_sessions=8, max_upload_bytes=1 * MB)
 
     async def interact(c, s):
-        for label, value in (("Xuu", False), ("h (s)", 2.0), ("Predict", "Zig-zag 10°/10° starboard"),
+        for label, value in ((display_name("Xuu", "unicode"), False), ("h (s)", 2.0), ("Predict", "Zig-zag 10°/10° starboard"),
                              (track_label("zigzag_20_20_port"), True), ("Contours (s)", 30)):
             await c.update(c.uuid(label), {"value": value})
             await asyncio.sleep(0.1)

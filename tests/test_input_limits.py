@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from test_loaders import _raises as raises  # one InputError-and-message helper for the reader tests
 
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError, ShipidWarning
@@ -75,15 +76,6 @@ def _mapped_csv(tmp_path, name="log.csv", rows=None, header="time,east,north,hdg
 MAP = ColumnMapping(t=ColumnSpec("time", "s"), x=ColumnSpec("north", "m"), y=ColumnSpec("east", "m"),
                     psi=ColumnSpec("hdg", "deg"), delta=ColumnSpec("rud", "deg"), n=ColumnSpec("rpm", "rpm"),
                     rudder_sign="port", max_gap_s=5.0, name="trial")
-
-
-def raises(fn, *fragments):
-    with pytest.raises(InputError) as ei:
-        fn()
-    msg = str(ei.value)
-    for frag in fragments:
-        assert frag in msg, f"{frag!r} not in {msg!r}"
-    return msg
 
 
 def with_cell(r, col, value):

@@ -131,7 +131,10 @@ def test_unstable_set_is_reported_and_rejected_not_crashed(kvlcc2_case, monkeypa
     monkeypatch.setattr(core, "_standard_checks", lambda *a: [("35 deg turn to port", True, "speed above 3 U")])
     with pytest.warns(ShipidWarning, match="refinement rejected: standard manoeuvre"):
         out = shipid.refine(svd, tracks[:2], ship=ship, max_iter=4, factors=())
-    assert not out.accepted and out.fit is svd and "35 deg turn to port" in out.reason
+    assert not out.accepted and "35 deg turn to port" in out.reason
+    assert out.fit.coefficients == svd.coefficients and out.fit.factors == svd.factors
+    prov = dict(out.fit.provenance)          # 'refine' means refined; a rejected attempt is kept apart
+    assert "refine" not in prov and prov["refine_attempt"]["status"] == "rejected"
 
 
 def test_settings_are_checked():
@@ -151,7 +154,7 @@ def test_cli_fit_refine(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "multiple-shooting RMS per track" in proc.stdout
     doc = json.loads(out.read_text())
-    ref = doc["provenance"]["refine"]
+    ref = doc["provenance"].get("refine") or doc["provenance"]["refine_attempt"]
     assert ref["status"] in ("accepted", "no improvement", "rejected")
     if ref["status"] == "accepted":
         assert "rudder_force" in doc["factors"]
@@ -189,3 +192,17 @@ def test_sensitivity_jacobian_matches_central_differences():
         col = (prob.vector(q1, prob.simulate(q1)[0]) - prob.vector(q2, prob.simulate(q2)[0])) / 2e-5
         err = np.abs(J[:, j] - col).max() / np.abs(col).max()
         assert err < 1e-4, f"{prob.names[j]}: relative error {err:.2e}"
+
+
+def test_refined_mmg_set_still_writes_a_ship_file(tmp_path):
+    """A set in the MMG form stays in it (no Yuu/Nuu added: the ship file has no field for them),
+    and its ship file carries the refined rudder factor in f_alpha."""
+    ship = shipid.load_ship("kvlcc2")
+    tracks = [t for t in shipid.read_tracks(shipid.sample_tracks_dir()) if t.name.startswith("zigzag")]
+    out = shipid.refine(shipid.fit(tracks, ship, "mmg", h=1.0), tracks, ship=ship, max_iter=6)
+    fit = out.fit
+    assert fit.set_name == "mmg" and not {"Yuu", "Nuu"} & set(fit.names)
+    path = shipid.write_ship_file(fit, tmp_path / "identified.toml")
+    written = shipid.load_ship(str(path))
+    c = dict(fit.factors).get("rudder_force", 1.0)
+    assert written.rudder.f_alpha == pytest.approx(c * ship.rudder.f_alpha, rel=1e-12)

@@ -2,7 +2,8 @@
 
 JSON layout: schema, version, ship, set, xg, coefficients {name: SI value}, nondimensional
 {name: primed}, std_errors {name: SI}, units {name: SI unit}, diagnostics {X|Y|N: {...}},
-settings {...}, provenance {...}.  Floats are written with Python's shortest round-trip repr, so
+settings {...}, provenance {...}; optional factors {...} and ensemble {...} (a bootstrap ensemble:
+members and intervals, engine/ensemble.py).  Floats are written with Python's shortest round-trip repr, so
 load(save(fit)) reproduces the fit exactly.
 """
 from __future__ import annotations
@@ -139,6 +140,7 @@ def to_dict(result: FitResult) -> dict:
                      "rank": dict(result.settings.rank), "rcond_eq": dict(result.settings.rcond_eq)},
         "provenance": {k: _jsonable(v) for k, v in result.provenance},
         **({"factors": dict(result.factors)} if result.factors else {}),
+        **({"ensemble": result.ensemble.to_doc()} if result.ensemble is not None else {}),
     }
 
 
@@ -249,7 +251,12 @@ def from_dict(doc: dict, where: str = "coefficients") -> FitResult:
     if not isinstance(factors, dict):
         raise InputError(f"{where}: field 'factors' must be a JSON object {{name: value}}")
     factors = check_factors(factors, f"{where}: field 'factors'")
-    return FitResult(factors=factors, ship=doc["ship"], set_name=doc["set"], names=tuple(coeffs),
+    ensemble = None
+    if "ensemble" in doc:                    # optional: a bootstrap ensemble (engine/ensemble.py)
+        from ..ensemble import record_from_doc
+
+        ensemble = record_from_doc(doc["ensemble"], where, coeffs)
+    return FitResult(ensemble=ensemble, factors=factors, ship=doc["ship"], set_name=doc["set"], names=tuple(coeffs),
                      coefficients=tuple((n, float(v)) for n, v in coeffs.items()),
                      nondimensional=tuple((n, float(nd[n])) for n in coeffs), equations=eqs,
                      settings=settings, provenance=prov, xg=xg)

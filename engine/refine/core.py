@@ -15,17 +15,23 @@ with scale = the spread of each signal over the data (standard deviation, with f
 relative to its SVD value (s_j = max(|c_j,SVD|, 1e-3 in primed units)) or factor - 1 for the
 rudder/propeller factors (engine/factors.py), and mu (``weight``) the Tikhonov weight that keeps
 the solution near the SVD one: mu = 1e-2 (the default) means a 100 % change of every parameter
-costs as much as an RMS simulation error of 10 % of each signal's spread.  The added masses (mass matrix) are kept.
+costs as much as an RMS simulation error of 10 % of each signal's spread.  The added masses (the
+mass matrix) are kept.
 
 Numerics: the segment simulation is compiled (numba, GIL released) and uses the one kernel of
-engine/sim/kernel.py (RK4 at the data step, the rudder interpolated between samples); the Jacobian
-is by forward differences, its columns evaluated in parallel threads; scipy's trust-region
-least_squares solves.  A segment that diverges (the kernel's divergence limits) contributes a
-fixed penalty for its remaining samples and is reported with its time.
+engine/sim/kernel.py (RK4 at the data step, the rudder interpolated between samples).  The
+Jacobian comes from the forward sensitivities integrated along the same RK4 steps
+(engine/refine/shooting.py: the hull forces are linear in the coefficients, F_N in the rudder
+factor), the segments shared among threads; other factors get forward-difference columns.
+scipy's MINPACK Levenberg-Marquardt (least_squares, method 'lm') solves: its QR of the tall
+Jacobian is cheaper than the trust-region solvers' SVD or LSMR (measured: 6.8 s against 18 and
+11.6 s on the 10 HSVA zig-zags under load).  A segment that diverges (the kernel's divergence
+limits) contributes a fixed penalty for its remaining samples and is reported with its time.
+Terms added: Yuu, Nuu (asymmetry) unless the set has them or is in the MMG form.
 
 Acceptance: the refined set is returned only if it lowers J and none of the standard manoeuvres
-(35 deg turns, 10/10 and 20/20 zig-zags, both sides, at the data's condition) diverges with it;
-otherwise the SVD set is returned with the reason (a warning).
+(35 deg turns, 10/10 and 20/20 zig-zags, both sides, at the first track's measured condition and
+at the ship file's) diverges with it; otherwise the SVD set is returned with the reason (a warning).
 """
 from __future__ import annotations
 
@@ -226,7 +232,7 @@ def _spread(x, floor):
 
 def _problem(result, tracks, ship, data, settings: RefineSettings) -> _Problem:
     from ..regression.data import TRACK_COL
-    from ..regression.terms import nondimensional_factor, parse_term
+    from ..regression.terms import is_mmg_form, nondimensional_factor, parse_term
 
     rho, L, d = ship.particulars.rho, ship.L, ship.particulars.d
     U0 = float(np.median(np.hypot(data[C.U].to_numpy(), data[C.V].to_numpy())))
@@ -252,7 +258,8 @@ def _problem(result, tracks, ship, data, settings: RefineSettings) -> _Problem:
         names.append(name)
         base.append(float(val))
         scale.append(max(abs(float(val)), 1e-3 / abs(f)))
-    if settings.asymmetry:
+    # an MMG-form set stays one (its ship file has no asymmetry fields: --ship-out must still work)
+    if settings.asymmetry and not is_mmg_form(result.names):
         for name in ("Yuu", "Nuu"):                      # start at 0: the SVD set without them
             if parse_term(name).key not in present:
                 f = nondimensional_factor(parse_term(name), rho, L, d, ship.approach_speed)
@@ -388,7 +395,8 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
     data: the regression data of the fit (`regression_data` with the fit's settings; recomputed when
     None).  progress: optional callable(fraction, text).  Returns a RefineResult whose `fit` is the
     refined FitResult (coefficients and factors replaced, provenance 'refine') if accepted, else
-    `result` itself; a warning says why a refinement was not accepted.
+    `result` with the attempt recorded under provenance 'refine_attempt' (coefficients and factors
+    unchanged); a warning says why a refinement was not accepted.
     """
     from scipy.optimize import least_squares
 
@@ -474,7 +482,8 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
         out_fit = replace(refined, provenance=tuple(result.provenance) + (("refine", info),))
     else:
         warn(f"refinement {status}: {reason}; the SVD set is kept")
-        out_fit = result
+        # the SVD set, with the attempt on record (its coefficients and factors are untouched)
+        out_fit = replace(result, provenance=tuple(result.provenance) + (("refine_attempt", info),))
     if progress is not None:
         progress(1.0, f"refinement {status}")
     return RefineResult(out_fit, accepted, status, reason, tracks_err, cost0, cost1, n_eval[0],

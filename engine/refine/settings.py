@@ -59,7 +59,7 @@ class RefineSettings:
         True, cli="--refine-asymmetry",
         help="add Yuu and Nuu (a side force and yaw moment at zero drift and yaw rate, ~u^2: the "
              "propeller-induced asymmetry of a single-screw ship, its neutral rudder angle) when the set "
-             "lacks them (default on; --no-refine-asymmetry: off)")
+             "lacks them and is not in the MMG form (default on; --no-refine-asymmetry: off)")
     max_iter: int = option(
         40, cli="--refine-iterations", metavar="N",
         parse=lambda s: {"max_iter": int(parse_number(s, "--refine-iterations", positive=True))},

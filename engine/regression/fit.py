@@ -50,6 +50,7 @@ class FitResult:
     provenance: tuple                    # ((key, value), ...)
     xg: bool = True
     factors: tuple = ()                  # ((name, value), ...) rudder/propeller factors (engine/factors.py)
+    ensemble: object = None              # EnsembleRecord of a bootstrap (engine/ensemble.py), or None
 
     @property
     def coefficient_dict(self) -> dict:
@@ -114,7 +115,7 @@ class FitResult:
             lines.append(f"  ridge (auto): {prov['ridge_rule']}")
         if self.factors:
             lines.append("  factors: " + ", ".join(f"{k} {v:.4g}" for k, v in self.factors))
-        ref = prov.get("refine")
+        ref = prov.get("refine") or prov.get("refine_attempt")
         if isinstance(ref, dict) and ref.get("status"):
             lines.append(f"  refinement: {ref['status']}" + (f" ({ref['reason']})" if ref.get("reason") else ""))
         nd = dict(self.nondimensional)
