@@ -4,6 +4,15 @@
     python benchmarks/refine_study.py --part simman        # SIMMAN: HSVA fits, MARIN predictions
     python benchmarks/refine_study.py --part loo           # HSVA leave-one-out (the selection criterion)
     python benchmarks/refine_study.py --part dgps --seeds 20
+    python benchmarks/refine_study.py --part simman --marin-turns DIR   # + the measured MARIN turns
+    python benchmarks/refine_study.py --part extra-turn --marin-turns DIR --sets lar35
+
+The MARIN +-35 deg turning circles (MARIN_FREE_KVLCC2_tc_35_m.dat, ..._tc_-35_m.dat: SIMMAN 2008
+blind data, the same release as the MARIN zig-zags in ../shared) are not in ../shared.  They are
+public in github.com/martinlarsalbert/System-identification-of-Vessel-Manoeuvring-Models
+(data/01_raw/kvlcc2/, commit 4b7ce53); give their folder with --marin-turns or $SHIPID_MARIN_TURNS
+and each turn is predicted at its own measured condition (approach speed, rps, rudder rate) and
+compared with its own measurement.  They are never fitted.
 
 (simman) Real.  Fit on the 10 HSVA zig-zags with switching heading >= 5 deg (default options, set
          lar35 or lar35+Yuu,Nuu), refine (variants), then: HSVA self-prediction overshoot errors (each
@@ -12,7 +21,11 @@
          overshoot errors); the +-35 deg turns at the MARIN approach (1.19 m/s, 10.33 rps model
          scale) -- advance, transfer, tactical diameter in L, how long each leaves the fitted
          envelope -- against the SIMMAN free-running range (advance 3.02-3.10 L, TD 3.07-3.33 L);
-         wall time of the refinement.
+         with --marin-turns, each measured MARIN turn at its own condition against itself
+         (advance, TD error in %, the sign of the port/starboard TD asymmetry); wall time of the
+         refinement.
+(extra-turn) Real.  What one extra large-rudder trial buys: the HSVA zig-zags plus one measured
+         MARIN 35 deg turn (up to its rudder release), then the other MARIN turn, never fitted.
 (loo)    HSVA leave-one-out: the SVD options fixed at the full-set choice, refit on 9 zig-zags,
          refine, predict the held-out one at its measured condition; mean |overshoot error|.
 (dgps)   Synthetic.  MMG KVLCC2 (full scale): 10/10 and 20/20 zig-zags both sides plus the 35 deg
@@ -23,6 +36,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import warnings
@@ -41,7 +55,10 @@ DATA = ROOT.parent / "shared" / "data" / "kvlcc2_simman2008"
 MARIN_APPROACH = (1.19, 10.33)      # m/s, rps at model scale: the mean of the four MARIN runs
 VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
             "refined, no factor": {"factors": ()}, "refined, mu 1e-3": {"weight": 1e-3},
-            "refined, mu 1e-3, no factor": {"weight": 1e-3, "factors": ()}}
+            "refined, mu 1e-3, no factor": {"weight": 1e-3, "factors": ()},
+            "refined, + flow straightening": {"factors": ("rudder_force", "flow_straightening")},
+            "refined, + wake": {"factors": ("rudder_force", "wake")},
+            "refined, no Yuu/Nuu": {"asymmetry": False}}
 
 
 def _settings(spec):
@@ -75,6 +92,49 @@ def _turns(fit, ship):
     return out
 
 
+def _marin_turns(folder):
+    """The measured MARIN +-35 deg turns (starboard first), or [] when the folder is not given."""
+    if not folder:
+        return []
+    files = [Path(folder) / f"MARIN_FREE_KVLCC2_tc_{a}_m.dat" for a in ("-35", "35")]
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        sys.exit(f"--marin-turns: missing {', '.join(missing)}")
+    return [shipid.read_track(f) for f in files]
+
+
+def _measured_turns(fit, turns, ship):
+    """Per measured turn: (side, (pred, meas) advance, (pred, meas) TD, s outside envelope, s) or None."""
+    out = []
+    for tv in shipid.validate(fit, turns, ship=ship).tracks:
+        p, m = tv.run("prediction"), tv.measured
+        if p is None or p.diverged or p.figures.get("tactical_diameter_L") is None:
+            out.append(None)
+            continue
+        exits = dict(p.track.meta.extra).get("envelope_exits") or []
+        t_out = sum(e["t_end_s"] - e["t_start_s"] for e in exits) if isinstance(exits, list) else float("nan")
+        dur = float(p.track.data["t_s"].iloc[-1] - p.track.data["t_s"].iloc[0])
+        out.append((m["side"], (p.figures["advance_L"], m["advance_L"]),
+                    (p.figures["tactical_diameter_L"], m["tactical_diameter_L"]), t_out, dur))
+    return out
+
+
+def _fmt_measured_turns(rows):
+    parts = []
+    for r in rows:
+        if r is None:
+            parts.append("diverged")
+            continue
+        side, (pa, ma), (pt, mt), t_out, dur = r
+        parts.append(f"{side[:4]} adv {pa:.2f}/{ma:.2f} L {100 * (pa / ma - 1):+.1f} %, TD {pt:.2f}/{mt:.2f} L "
+                     f"{100 * (pt / mt - 1):+.1f} %, {t_out:.0f} of {dur:.0f} s out")
+    if len(rows) == 2 and all(rows):
+        pd_, md_ = rows[0][2][0] - rows[1][2][0], rows[0][2][1] - rows[1][2][1]
+        parts.append(f"TD stbd - port {pd_:+.2f} L (measured {md_:+.2f}): "
+                     + ("right sign" if pd_ * md_ > 0 else "WRONG sign"))
+    return "; ".join(parts)
+
+
 def _hsva(ship):
     files = sorted(DATA.glob("HSVA_*.dat"))
     tracks = {p.stem.split("KVLCC2_")[1]: shipid.read_track(p, format="simman-hsva") for p in files}
@@ -85,7 +145,7 @@ def _fmt(e):
     return "diverged" if e is None else f"{e[0]:+5.2f}/{e[1]:+5.2f}"
 
 
-def part_simman(sets):
+def part_simman(sets, turns_dir=None):
     if not DATA.is_dir():
         print("(simman) skipped: ../shared/data/kvlcc2_simman2008 not present")
         return
@@ -93,6 +153,9 @@ def part_simman(sets):
     hsva = _hsva(ship)
     marin = [shipid.read_track(p) for p in sorted(DATA.glob("MARIN_*.dat"))]
     own = [hsva[k] for k in ("Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S")]
+    measured_turns = _marin_turns(turns_dir)
+    if not measured_turns:
+        print("  (measured MARIN turns not given: --marin-turns DIR or $SHIPID_MARIN_TURNS)")
     print("\n(simman) fit on the 10 HSVA zig-zags (switch >= 5 deg); OS errors predicted - measured (deg), OS1/OS2")
     print("  MARIN: " + ", ".join(t.name.replace("MARIN_FREE_KVLCC2_", "") for t in marin) +
           "; turns at the MARIN approach: advance / transfer / TD in L (SIMMAN range: advance 3.02-3.10, "
@@ -121,6 +184,46 @@ def part_simman(sets):
             print(f"    {label:<34} {info}")
             print(f"      HSVA self mean |OS err| {self_mean:.2f} deg; MARIN " + "  ".join(_fmt(e) for e in me))
             print(f"      turns stbd / port: {tt}")
+            if measured_turns:
+                print("      MARIN turns at their measured condition, predicted/measured: "
+                      + _fmt_measured_turns(_measured_turns(fit, measured_turns, ship)))
+
+
+def _turn_part(track, ship):
+    """The turning circle of a MARIN turn file up to the rudder release, Froude-scaled to the ship:
+    the trial itself, without the pull-out and the end of the run (in tc_-35 the sway velocity
+    column drops from 4.2 to 2.0 m/s within the last 2 s: the model is stopped, an acceleration
+    no hull force explains)."""
+    from shipid.engine.condition import measured_condition
+    from shipid.engine.track import Track, froude_scale_track
+
+    tr = froude_scale_track(track, ship.scale, ship=ship.name)
+    end = measured_condition(tr, ship).end_time
+    d = tr.data
+    return Track(d[d["t_s"] <= end].reset_index(drop=True), tr.meta)
+
+
+def part_extra_turn(set_name, turns_dir):
+    """Real data: what one extra large-rudder trial buys.  HSVA zig-zags + one measured MARIN turn
+    (to the rudder release), then the other MARIN turn (never fitted) and the MARIN zig-zags."""
+    turns = _marin_turns(turns_dir)
+    if not DATA.is_dir() or not turns:
+        print("\n(extra turn) skipped: needs ../shared data and --marin-turns")
+        return
+    ship = shipid.load_ship("kvlcc2_simman")
+    hsva = _hsva(ship)
+    marin = [shipid.read_track(p) for p in sorted(DATA.glob("MARIN_*.dat"))]
+    print(f"\n(extra turn) set {set_name}: 10 HSVA zig-zags + one MARIN 35 deg turn (to the rudder release), "
+          "predicted/measured at each turn's condition; MARIN zig-zag OS1/OS2 errors (deg)")
+    for k, lab in ((0, "+ MARIN starboard turn"), (1, "+ MARIN port turn")):
+        train = list(hsva.values()) + [_turn_part(turns[k], ship)]
+        t0 = time.perf_counter()
+        base = shipid.fit(train, ship, set_name)
+        out = shipid.refine(base, train, ship=ship, settings=_settings({}))
+        print(f"  {lab}: fit + refine {time.perf_counter() - t0:.1f} s, refinement {out.status}")
+        for fl, fit in (("SVD", base), ("refined", out.fit)):
+            print(f"    {fl:<8} turns: " + _fmt_measured_turns(_measured_turns(fit, turns, ship)))
+            print(f"    {'':<8} MARIN zig-zags: " + "  ".join(_fmt(e) for e in _os_errors(fit, marin, ship)))
 
 
 def part_loo(sets):
@@ -182,14 +285,24 @@ def part_dgps(seeds):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("simman", "loo", "dgps", "all"), default="all")
+    ap.add_argument("--part", choices=("simman", "extra-turn", "loo", "dgps", "all"), default="all")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--sets", default="lar35+Yuu,Nuu;lar35", help="term sets, separated by ';'")
+    ap.add_argument("--marin-turns", default=os.environ.get("SHIPID_MARIN_TURNS"),
+                    help="folder with the measured MARIN turns MARIN_FREE_KVLCC2_tc_+-35_m.dat (module docstring)")
+    ap.add_argument("--variants", default=None, help="indices into the variant list (0 = svd), e.g. 0,1,5,6")
     args = ap.parse_args()
     sets = [s for s in args.sets.split(";") if s]
+    if args.variants:
+        keep = [list(VARIANTS)[int(i)] for i in args.variants.split(",")]
+        for k in list(VARIANTS):
+            if k not in keep:
+                del VARIANTS[k]
     warnings.simplefilter("ignore")
     if args.part in ("simman", "all"):
-        part_simman(sets)
+        part_simman(sets, args.marin_turns)
+    if args.part in ("extra-turn", "all"):
+        part_extra_turn(sets[-1], args.marin_turns)
     if args.part in ("loo", "all"):
         part_loo(sets)
     if args.part in ("dgps", "all"):

@@ -22,7 +22,7 @@ import numpy as np
 
 from . import columns as C
 from .errors import InputError
-from .metrics import heading_change, track_metrics
+from .metrics import heading_change, rudder_held_until, track_metrics
 from .sim import TurningCircle, ZigZag
 from .track import Track
 
@@ -37,6 +37,7 @@ class MeasuredCondition:
     rudder_rate: float | None     # rad/s, measured (None: not measurable, the ship file's is used)
     execute_time: float           # s, track time of the rudder execute
     notes: tuple = ()
+    end_time: float | None = None  # s, track time the manoeuvre ends (a turn's rudder release)
 
     def describe(self) -> str:
         m = self.manoeuvre
@@ -93,9 +94,17 @@ def measured_condition(track: Track, ship) -> MeasuredCondition:
     notes = []
     if approach.sum() < 3:
         notes.append("the track starts at the execute: rps is the run's median")
+    t_end = float(t[-1])
     if kind == "turning":
         d0 = float(np.median(d[approach])) if approach.sum() >= 3 else 0.0
-        after = t > te + 0.5 * (t[-1] - te)
+        # the rudder angle held in the turn: a turning circle that ends in a pull-out (rudder back
+        # to midships) holds it only up to the release
+        held = rudder_held_until(d, d0, int(np.searchsorted(t, te)))
+        t_end = float(t[held])
+        if held < len(t) - 1:
+            notes.append(f"rudder returned {t_end - te:.1f} s after the execute (pull-out): the turn is "
+                         "predicted up to there")
+        after = (t > te + 0.5 * (t_end - te)) & (t <= t_end)
         amp = float(np.median(np.abs(d[after] - d0)))
         man = TurningCircle(rudder_deg=math.degrees(amp), side=m["side"])
         slopes = _ramp_slopes(t, d, [te], [d0, d0 + math.copysign(amp, float(np.median(d[after]) - d0))])
@@ -117,7 +126,7 @@ def measured_condition(track: Track, ship) -> MeasuredCondition:
     rate = float(np.median(slopes)) if slopes else None
     if rate is None:
         notes.append("no rudder ramp resolved by three samples: the ship file's rudder rate is used")
-    return MeasuredCondition(track.name, kind, man, speed, rps, rate, te, tuple(notes))
+    return MeasuredCondition(track.name, kind, man, speed, rps, rate, te, tuple(notes), t_end)
 
 
 def predict_like(result, track: Track, ship, *, dt: float | None = None, name: str | None = None):

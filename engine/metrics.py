@@ -356,6 +356,27 @@ def fit_circle(x, y):
     return float(xc + mx), float(yc + my), float(math.sqrt(max(r2, 0.0)))
 
 
+def rudder_held_until(d, delta0, i_ex) -> int:
+    """Last index of the rudder's turning plateau that starts after index i_ex (the last sample
+    when the rudder is never taken off again): the last sample at >= 98 % of the plateau before
+    |delta - delta0| falls below half its maximum again (5-sample running median against spikes)."""
+    dm = pd.Series(d).rolling(5, center=True, min_periods=1).median().to_numpy() if len(d) >= 5 else np.asarray(d)
+    dev = np.abs(dm - delta0)
+    on = dev >= 0.5 * float(np.max(dev[i_ex:], initial=0.0))
+    first = np.flatnonzero(on[i_ex:])
+    if not first.size:
+        return len(d) - 1
+    i_on = i_ex + int(first[0])
+    off = np.flatnonzero(~on[i_on:])
+    if not off.size:
+        return len(d) - 1
+    i_off = i_on + int(off[0])
+    # back to where the rudder started to move off its plateau (the ship turns less from there)
+    plateau = float(np.median(dev[i_on:i_off]))
+    still = np.flatnonzero(dev[i_on:i_off] >= 0.98 * plateau)
+    return i_on + int(still[-1]) if still.size else i_off - 1
+
+
 def turning_metrics(df, L: float) -> TurningMetrics:
     """Advance, transfer, tactical and steady turning diameter, times to 90/180 deg (module doc)."""
     if not (L and L > 0):
@@ -388,9 +409,15 @@ def turning_metrics(df, L: float) -> TurningMetrics:
     t90, adv, tr = at(90.0)
     t180, _, tac = at(180.0)
 
-    # steady turning diameter
+    # steady turning diameter, from the part with the rudder still held: a turning circle that
+    # ends in a pull-out (rudder back to midships) straightens out, which is no longer the circle
+    held = rudder_held_until(d, ex.delta0, i_ex)
+    if held < len(t) - 1:
+        notes.append(f"rudder returned at {t[held] - ex.time_s:.1f} s after the execute (pull-out): "
+                     "the steady turning diameter is fitted on the part before it")
+    after = after & (np.arange(len(t)) <= held)
+    hend = float(np.max(h[i_ex:held + 1]))
     steady = None
-    hend = float(np.max(h[i_ex:]))
     start = None
     for lim in (540.0, 180.0):
         if hend - lim * _RAD >= 90.0 * _RAD:

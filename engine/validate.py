@@ -250,7 +250,8 @@ def validate_track(result, track: Track, ship, *, dt: float | None = None) -> Tr
         psi_e = float(np.interp(t_e, t, psi_u - hc))
         x_e, y_e = float(np.interp(t_e, t, d[C.X])), float(np.interp(t_e, t, d[C.Y]))
         res = predict(result, ship, cond.manoeuvre, speed=cond.speed, rps=cond.rps, rudder_rate=cond.rudder_rate,
-                      duration=float(t[-1] - t_e), dt=dt, name=f"{track.name}_predicted")
+                      duration=float((cond.end_time if cond.end_time is not None else t[-1]) - t_e), dt=dt,
+                      name=f"{track.name}_predicted")
         placed = _placed(res.track, t_e, x_e, y_e, psi_e)
         figs = _figures(placed, ship, res)
         runs.append(RunComparison("prediction", placed, figs, _rms(meas, placed.data, ship.L), res.diverged, res.reason))

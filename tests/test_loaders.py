@@ -360,7 +360,7 @@ def test_mapped_decimal_comma_applies_to_time_too(tmp_path):
     assert np.allclose(d[C.T], t) and np.allclose(d[C.X], 4.0 * t) and d[C.N_PROP].iloc[0] == 1.25
 
 
-def _marin_like(path, track, drop_row=None):
+def _marin_like(path, track, drop_row=None, title="Zig-zag manoeuvring for KVLCC2 : 10 / -10"):
     """Write a track in the MARIN layout with 3 significant digits (positive rudder to port)."""
     d = track.data
     psi = d[C.PSI].to_numpy()
@@ -369,7 +369,7 @@ def _marin_like(path, track, drop_row=None):
     cols = [d[C.T], d[C.X], d[C.Y], 0 * psi, np.degrees(psi), xd, yd, 0 * psi,
             np.degrees(d[C.R]), -np.degrees(d[C.DELTA]), d[C.N_PROP] * 60]
     arr = np.column_stack([np.asarray(c, float) for c in cols])
-    lines = ["MARIN(Maritime Research Institute Netherlands)", "Zig-zag manoeuvring for KVLCC2 : 10 / -10", ""]
+    lines = ["MARIN(Maritime Research Institute Netherlands)", title, ""]
     for i, row in enumerate(arr):
         if drop_row is not None and i == drop_row:
             continue
@@ -402,6 +402,39 @@ def test_marin_reconstruction_on_synthetic_truth(tmp_path, full_scale_zigzag):
     mt, mr = track_metrics(truth, ship.L), track_metrics(tr, ship.L)
     assert np.allclose(mr["overshoot_deg"][:2], mt["overshoot_deg"][:2], atol=0.05)
     assert tr.data[C.DELTA].iloc[-1] * truth.data[C.DELTA].iloc[-1] > 0     # sign restored
+
+
+@pytest.mark.parametrize("side,stem", [("port", "MARIN_FREE_KVLCC2_tc_35_m"),
+                                       ("starboard", "MARIN_FREE_KVLCC2_tc_-35_m"),
+                                       ("starboard", "renamed_turn")])
+def test_marin_turning_circle_file(tmp_path, side, stem):
+    # A MARIN turning-circle file (35 deg, then a pull-out) written from an MMG simulation with
+    # 3 significant digits.  The name (tc_<rudder>: positive = port) or, renamed, the header line
+    # says it is a turning circle; the IMO figures of the loaded track match the simulation's
+    # within the reconstruction error: positions to < 0.3 m of 10 m quanta (1e-3 L) for advance,
+    # transfer and TD; the steady diameter is a fitted circle's diameter, i.e. two radii, each off
+    # by up to the position error (2e-3 L).
+    from shipid.engine.sim import Schedule, TurningCircle, simulate
+    ship = load_ship("kvlcc2_simman_full")
+    turn = simulate(ship, TurningCircle(35.0, side), dt=0.1352644, duration=900.0).track
+    d = turn.data
+    t_end = float(d[C.T].iloc[-1])
+    t = np.append(d[C.T].to_numpy(), t_end + np.arange(1, 2200) * 0.1352644)
+    sign = 1.0 if side == "starboard" else -1.0
+    delta = np.where(t <= t_end, sign * np.radians(np.minimum(2.32 * np.maximum(t - float(d[C.T].iloc[0]), 0), 35)),
+                     sign * np.radians(np.maximum(35.0 - 2.32 * (t - t_end), 0.0)))
+    sched = Schedule(tuple(t), tuple(delta), tuple(np.full(t.size, float(d[C.N_PROP].iloc[0]))))
+    truth = simulate(ship, sched, dt=0.1352644).track
+    p = tmp_path / f"{stem}.dat"
+    _marin_like(p, truth, title="Turning / Pull-out manoeuvring for KVLCC2 : 35 (deg)")
+    tr = load_track(p, format="simman-marin")
+    assert tr.meta.manoeuvre == "turning"
+    mt, mr = track_metrics(truth, ship.L), track_metrics(tr, ship.L)
+    assert mr["manoeuvre"] == "turning" and mr["side"] == side
+    for k, tol in (("advance_L", 1e-3), ("transfer_L", 1e-3), ("tactical_diameter_L", 1e-3),
+                   ("steady_turning_diameter_L", 2e-3)):
+        assert mr[k] == pytest.approx(mt[k], abs=tol), k
+    assert any("pull-out" in n for n in mr["notes"])
 
 
 def test_marin_missing_row_detected(tmp_path, full_scale_zigzag):

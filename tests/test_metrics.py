@@ -108,6 +108,27 @@ def test_steady_diameter_falls_back_to_beyond_180():
     assert m.steady_turning_diameter_m == pytest.approx(2 * R, abs=1e-6)
 
 
+@pytest.mark.parametrize("side", [1, -1])
+def test_steady_diameter_of_a_turn_ending_in_a_pull_out(side):
+    # A turning circle followed by a pull-out (the MARIN turning files): the circle of 900 deg,
+    # then the rudder back to midships and a straight run along the tangent for 600 s.  The
+    # steady diameter must come from the circle alone (exact here: the Kasa fit of exact circle
+    # points); fitting the last 360 deg of heading of the whole track would take in the straight.
+    df = turning_df(side, dt=1.0, end_deg=900.0)
+    t_rel = float(df[C.T].iloc[-1])
+    last = df.iloc[-1]
+    t2 = t_rel + np.arange(1.0, 601.0)
+    psi = float(last[C.PSI])
+    ext = pd.DataFrame({C.T: t2, C.X: last[C.X] + U * (t2 - t_rel) * math.cos(psi),
+                        C.Y: last[C.Y] + U * (t2 - t_rel) * math.sin(psi), C.PSI: psi,
+                        C.DELTA: np.radians(side * np.maximum(35.0 - RATE * (t2 - t_rel), 0.0)),
+                        C.N_PROP: 1.75, C.U: U})
+    m = turning_metrics(pd.concat([df, ext], ignore_index=True), L)
+    assert m.tactical_diameter_m == pytest.approx(2 * R, abs=1e-3)
+    assert m.steady_turning_diameter_m == pytest.approx(2 * R, abs=1e-3)
+    assert any("pull-out" in n for n in m.notes)
+
+
 def test_track_without_180_gives_none():
     m = turning_metrics(turning_df(end_deg=150.0), L)
     assert m.advance_m == pytest.approx(U * T_STRAIGHT + R, abs=1e-3)

@@ -45,6 +45,32 @@ def test_measured_condition_reads_the_execution_back(ship, executed):
     assert late[0] == pytest.approx(1.0, abs=0.05) and all(x == pytest.approx(0.5, abs=0.05) for x in late[1:])
 
 
+def test_turning_circle_ending_in_a_pull_out(ship):
+    """A 35 deg port turn held for 900 s, then the rudder back to midships for 400 s (the MARIN
+    turning files).  The condition must read the held rudder angle (35 deg to 0.1 deg, not the
+    median over a second half that is mostly pull-out), end the turn at the release, and the
+    prediction at that condition with the true model (MMG) must give the track's advance and
+    tactical diameter (to 0.2 %: the same model and rate-limited rudder; the replayed execute time
+    is read from 0.5 s samples)."""
+    import numpy as np
+    t = np.arange(0.0, 1300.0, 0.5)
+    rate = math.radians(2.32)
+    delta = np.where(t <= 910.0, -np.minimum(rate * np.maximum(t - 10.0, 0.0), math.radians(35.0)),
+                     -np.maximum(math.radians(35.0) - rate * (t - 910.0), 0.0))
+    sched = shipid.Schedule(tuple(t), tuple(delta), tuple(np.full(t.size, 1.75)))
+    track = shipid.simulate(ship, sched, dt=0.5).track
+    c = measured_condition(track, ship)
+    assert c.kind == "turning" and c.manoeuvre.side == "port"
+    assert c.manoeuvre.rudder_deg == pytest.approx(35.0, abs=0.1)
+    assert c.end_time == pytest.approx(910.0, abs=1.0)
+    assert any("pull-out" in n for n in c.notes)
+    tv = validate(shipid.engine.sim.MMGModel(ship), [track], ship, dt=0.5).tracks[0]
+    p = tv.run("prediction")
+    assert not p.diverged and p.track.data["t_s"].iloc[-1] == pytest.approx(910.0, abs=1.0)
+    for k in ("advance_L", "tactical_diameter_L"):
+        assert p.figures[k] == pytest.approx(tv.measured[k], rel=2e-3), k
+
+
 def test_prediction_at_the_measured_condition_reproduces_the_track(ship, executed):
     """With the true model (MMG), the prediction at the condition read from the track reproduces the
     track's overshoots to 0.05 deg (what the condition read-back resolves), while the nominal

@@ -14,7 +14,7 @@ from .text import check_ascii as _check_ascii
 #: model scale of the SIMMAN 2008 KVLCC2 models (HSVA and MARIN)
 SIMMAN_SCALE = 45.714
 HSVA_RE = re.compile(r"Z_(\d+)_(\d+)(?:_([PS]))?$", re.I)
-MARIN_RE = re.compile(r"zz_([+-]?\d+)_m$", re.I)
+MARIN_RE = re.compile(r"(zz|tc)_([+-]?\d+)_m$", re.I)
 
 
 def parse_whitespace_rows(path, lines, first: int, names: tuple, *, units=None, skip_empty_fields=True):
@@ -57,18 +57,24 @@ def parse_whitespace_rows(path, lines, first: int, names: tuple, *, units=None, 
 
 
 def parse_simman_name(path) -> dict:
-    """Manoeuvre facts from a SIMMAN file name: rudder_deg, switch_deg, first ('port'|'starboard')."""
+    """Manoeuvre facts from a SIMMAN file name: manoeuvre ('zigzag'|'turning'), rudder_deg,
+    switch_deg (zig-zags), first ('port'|'starboard': the first rudder's side)."""
     stem = Path(path).stem
     m = HSVA_RE.search(stem)
     if m and "marin" not in stem.lower():
         side = {"P": "port", "S": "starboard", None: "starboard"}[(m.group(3) or "").upper() or None]
-        return {"rudder_deg": float(int(m.group(1))), "switch_deg": float(int(m.group(2))), "first": side}
+        return {"manoeuvre": "zigzag", "rudder_deg": float(int(m.group(1))),
+                "switch_deg": float(int(m.group(2))), "first": side}
     m = MARIN_RE.search(stem)
     if m:
-        a = int(m.group(1))
-        # MARIN names give the first rudder in the source convention (positive = to port)
-        return {"rudder_deg": float(abs(a)), "switch_deg": float(abs(a)),
-                "first": "port" if a > 0 else "starboard"}
+        a = int(m.group(2))
+        # MARIN names give the first rudder in the source convention (positive = to port):
+        # zz_<a> is the a/|a| zig-zag, tc_<a> the turning circle (then pull-out) with rudder a
+        side = "port" if a > 0 else "starboard"
+        if m.group(1).lower() == "tc":
+            return {"manoeuvre": "turning", "rudder_deg": float(abs(a)), "first": side}
+        return {"manoeuvre": "zigzag", "rudder_deg": float(abs(a)), "switch_deg": float(abs(a)),
+                "first": side}
     return {}
 
 

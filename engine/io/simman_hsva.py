@@ -68,6 +68,7 @@ def load_hsva(path, *, max_gap_s: float | None = None, name: str | None = None) 
     df = pd.DataFrame({C.T: tg, **cols})
     df = df[[C.T, C.X, C.Y, C.PSI, C.DELTA, C.N_PROP, C.U, C.V, C.R, C.THRUST, "roll_rad", "torque_Nm"]]
     info = parse_simman_name(path)
+    info.pop("manoeuvre", None)
     extra = dict(info, facility="HSVA", model_scale=SIMMAN_SCALE, dt_s=step, encoding="cp1252",
                  header=" | ".join(h for h in header if h), resampled=resampled,
                  time_origin="first rudder execute")

@@ -1,6 +1,7 @@
 """SIMMAN 2008 KVLCC2 free-running tests by MARIN (full-scale values).
 
-MARIN (``MARIN_FREE_KVLCC2_zz_<first rudder>_m.dat``, full-scale values)
+MARIN (``MARIN_FREE_KVLCC2_zz_<first rudder>_m.dat`` zig-zags, ``..._tc_<rudder>_m.dat`` turning
+circles followed by a pull-out; full-scale values)
     2 header lines, 11 columns: t, x, y, roll, psi, dx/dt, dy/dt (earth-fixed), roll rate, r, delta
     (positive to PORT -> negated), n (rpm -> rps).  Every number has 3 significant digits.
 
@@ -120,7 +121,8 @@ def _complementary(t, rate, level, q, window_s, floor):
 
 
 def load_marin(path, *, recon_window_s: float = 60.0, name: str | None = None) -> Track:
-    """Load a MARIN SIMMAN 2008 KVLCC2 zig-zag file (full-scale values; module docstring).
+    """Load a MARIN SIMMAN 2008 KVLCC2 zig-zag or turning-circle file (full-scale values; module
+    docstring).  The manoeuvre comes from the name (``zz_<a>_m``, ``tc_<a>_m``), else the header.
 
     Reconstructs the uniform time base and the positions/heading from the 3-significant-digit
     columns.  Duplicate time stamps are expected (they are why the time base is reconstructed);
@@ -164,6 +166,7 @@ def load_marin(path, *, recon_window_s: float = 60.0, name: str | None = None) -
     vel_dev = float(max(np.abs(cx).max(), np.abs(cy).max()))
     vel_bias = (float(np.mean(cx)), float(np.mean(cy)))
     info = parse_simman_name(path)
+    manoeuvre = info.pop("manoeuvre", None) or _manoeuvre_from_header(header)
     extra = dict(info, facility="MARIN", model_scale=SIMMAN_SCALE, dt_s=dt, t0_s=t0,
                  dt_model_scale_s=dt / math.sqrt(SIMMAN_SCALE), encoding="latin-1",
                  header=" | ".join(h for h in header if h), time_base="reconstructed: t0 + k dt",
@@ -177,9 +180,16 @@ def load_marin(path, *, recon_window_s: float = 60.0, name: str | None = None) -
                  psi_quant_rms_deg=float(np.sqrt(np.mean(quantum_3sig(psi_deg) ** 2 / 12))),
                  velocity_correction_max_mps=vel_dev,
                  velocity_correction_mean_mps=vel_bias, **tinfo)
-    meta = TrackMeta(name=name or path.stem, ship="kvlcc2_simman_full", scale=1.0, manoeuvre="zigzag",
+    meta = TrackMeta(name=name or path.stem, ship="kvlcc2_simman_full", scale=1.0, manoeuvre=manoeuvre,
                      rudder_sign="port", source=str(path), extra=tuple(extra.items()))
     return Track(df, meta)
+
+
+def _manoeuvre_from_header(header) -> str:
+    """'turning' for 'Turning / Pull-out manoeuvring ...', 'zigzag' for 'Zig-zag ...', else ''
+    (the metrics then detect the manoeuvre from the rudder signal)."""
+    h = " ".join(header).lower()
+    return "turning" if "turning" in h else "zigzag" if "zig" in h else ""
 
 
 def _cumtrapz(t, f):

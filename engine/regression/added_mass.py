@@ -306,14 +306,16 @@ def prediction_error(coefficients: dict, track, rows, ship, xg: bool, cond=None)
     try:
         model = FittedModel(ship, tuple(coefficients.items()), xg=xg)
         t = rows[C.T].to_numpy()
+        # a turn ending in a pull-out is the manoeuvre only up to the rudder release
+        t_end = float(t[-1]) if cond.end_time is None else min(float(t[-1]), cond.end_time)
         res = simulate(ship, cond.manoeuvre, model=model, speed=cond.speed, rps=cond.rps, rudder_rate=cond.rudder_rate,
-                       duration=max(float(t[-1]) - cond.execute_time, 1e-3), dt=float(np.median(np.diff(t))))
+                       duration=max(t_end - cond.execute_time, 1e-3), dt=float(np.median(np.diff(t))))
     except InputError:
         return DIVERGED_SCORE
     if res.diverged:
         return DIVERGED_SCORE
     sim = res.track.data
-    sel = t >= cond.execute_time
+    sel = (t >= cond.execute_time) & (t <= t_end + 1e-9)
     psi_e = float(np.interp(cond.execute_time, t, np.unwrap(rows[C.PSI].to_numpy())))
     return _score(rows.loc[sel], sim[C.T].to_numpy() + cond.execute_time, sim, psi_offset=psi_e)
 
