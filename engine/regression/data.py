@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from .. import columns as C
-from ..errors import InputError
+from ..errors import InputError, warn
 from ..kinematics import track_kinematics
 from ..kinematics.measured import measured_evidence
 from ..ship import Ship
@@ -137,6 +137,8 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
             if len(kin) <= 2 * k + 1:
                 raise InputError(f"track '{tr.name}': {len(kin)} rows at h = {h:g} s, too few to trim {k} at each end")
             kin = kin.iloc[k:-k].reset_index(drop=True)
+        if evidence:
+            _warn_end_spikes(tr.name, kin)
         kf = known_forces(kin, ship, settings.known, where=f"track '{tr.name}'")
         sources[tr.name] = known_source(kin, settings.known)
         df = pd.concat([kin, kf], axis=1)
@@ -152,6 +154,45 @@ def regression_data(tracks: Sequence[Track], ship: Ship, settings: FitSettings =
                      known_sources=tuple(sources.items()), filters=tuple(filters.items()),
                      measured=tuple(measured.items()))
     return out
+
+
+#: an acceleration at a track end this many times the interior's 99.5th percentile is no manoeuvre
+END_SPIKE_RATIO = 5.0
+
+
+def _warn_end_spikes(name: str, kin: pd.DataFrame) -> None:
+    """Warn when either end of a measured track (its first or last 2 %, at least 10 rows) carries
+    an acceleration END_SPIKE_RATIO times larger than anything inside it: a model being caught or
+    stopped at the end of the basin, a logger started mid-manoeuvre.  No hull force explains it and
+    the regression takes it in anyway (the end of MARIN tc_-35: 12x in sway, every regularisation
+    then diverges).  On the 16 SIMMAN runs otherwise the largest end ratio is 2.8."""
+    n = len(kin)
+    e = max(10, n // 50)
+    if n < 4 * e:
+        return
+    t = kin[C.T].to_numpy()
+    for col, what, unit, k in ((C.UDOT, "surge", "m/s^2", 1.0), (C.VDOT, "sway", "m/s^2", 1.0),
+                               (C.RDOT, "yaw", "deg/s^2", 180.0 / math.pi)):
+        if col not in kin:
+            continue
+        a = np.abs(kin[col].to_numpy())
+        inner = float(np.percentile(a[e:-e], 99.5))
+        if not (np.isfinite(inner) and inner > 0):
+            continue
+        for end, seg in (("first", slice(0, e)), ("last", slice(n - e, n))):
+            idx = np.arange(n)[seg]
+            hot = idx[a[seg] > END_SPIKE_RATIO * inner]
+            if not hot.size:
+                continue
+            big = idx[a[seg] > 2.0 * inner]
+            rows = (int(big.max()) + 1) if end == "first" else n - int(big.min())
+            span = abs(t[rows - 1] - t[0]) if end == "first" else abs(t[-1] - t[n - rows])
+            warn(f"track '{name}': the {end} {span:.3g} s ({rows} rows) carry a {what} acceleration of "
+                 f"{float(a[seg].max()) * k:.3g} {unit}, {float(a[seg].max()) / inner:.0f}x the 99.5th percentile "
+                 f"inside the track ({inner * k:.3g}): probably the run's {'start' if end == 'first' else 'end'} (the model "
+                 f"caught or stopped), which no hull force explains; cut the track there (--trim-edges {rows} drops "
+                 f"{rows} rows at each end) or check the run")
+            break
 
 
 def rigid_body_side(data: Mapping, ship: Ship, xg: bool) -> dict[str, np.ndarray]:
