@@ -58,10 +58,17 @@ VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
             "refined, mu 1e-3, no factor": {"weight": 1e-3, "factors": ()},
             "refined, + flow straightening": {"factors": ("rudder_force", "flow_straightening")},
             "refined, + wake": {"factors": ("rudder_force", "wake")},
-            "refined, no Yuu/Nuu": {"asymmetry": False}}
+            "refined, no Yuu/Nuu": {"asymmetry": False},
+            "refined, segment 2 L/U": {"segment_L": 2.0}, "refined, segment 3.5 L/U": {"segment_L": 3.5},
+            "refined, segment 5 L/U": {"segment_L": 5.0}, "refined, segment 14 L/U": {"segment_L": 14.0},
+            "refined, segment 28 L/U": {"segment_L": 28.0}}
 
 
-def _settings(spec):
+def _settings(spec, ship=None):
+    spec = dict(spec)
+    if "segment_L" in spec:       # segment in ship lengths at the approach speed of the ship file
+        k = spec.pop("segment_L")
+        spec["segment"] = k * ship.L / ship.approach_speed
     return shipid.RefineSettings(**spec)
 
 
@@ -170,7 +177,7 @@ def part_simman(sets, turns_dir=None):
             if spec is None:
                 fit = base
             else:
-                out = shipid.refine(base, list(hsva.values()), ship=ship, settings=_settings(spec))
+                out = shipid.refine(base, list(hsva.values()), ship=ship, settings=_settings(spec, ship))
                 fit = out.fit
                 fac = ", ".join(f"{k} {v:.3f}" for k, v in fit.factors)
                 info = (f"{out.status}, objective {out.cost_before:.4g} -> {out.cost_after:.4g}, {out.seconds:.1f} s"
@@ -219,7 +226,7 @@ def part_extra_turn(set_name, turns_dir):
         train = list(hsva.values()) + [_turn_part(turns[k], ship)]
         t0 = time.perf_counter()
         base = shipid.fit(train, ship, set_name)
-        out = shipid.refine(base, train, ship=ship, settings=_settings({}))
+        out = shipid.refine(base, train, ship=ship, settings=_settings({}, ship))
         print(f"  {lab}: fit + refine {time.perf_counter() - t0:.1f} s, refinement {out.status}")
         for fl, fit in (("SVD", base), ("refined", out.fit)):
             print(f"    {fl:<8} turns: " + _fmt_measured_turns(_measured_turns(fit, turns, ship)))
@@ -244,7 +251,7 @@ def part_loo(sets):
             train = [hsva[j] for j in keys if j != k]
             base = shipid.fit(train, ship, set_name, **fixed)
             for label, spec in VARIANTS.items():
-                fit = base if spec is None else shipid.refine(base, train, ship=ship, settings=_settings(spec)).fit
+                fit = base if spec is None else shipid.refine(base, train, ship=ship, settings=_settings(spec, ship)).fit
                 e = _os_errors(fit, [hsva[k]], ship)[0]
                 if e is None:
                     div[label] += 1
@@ -269,7 +276,7 @@ def part_dgps(seeds):
     for seed in range(seeds):
         noisy = [NoiseModel.preset("dgps", rate_hz=1.0, seed=1000 * seed + k).apply(tr) for k, tr in enumerate(tracks)]
         base = shipid.fit(noisy, ship)
-        out = shipid.refine(base, noisy, ship=ship, settings=_settings({}))
+        out = shipid.refine(base, noisy, ship=ship, settings=_settings({}, ship))
         tds = []
         for f in (base, out.fit):
             r = shipid.predict(f, shipid.TurningCircle(35.0), ship=ship)
@@ -294,7 +301,11 @@ def main():
     args = ap.parse_args()
     sets = [s for s in args.sets.split(";") if s]
     if args.variants:
-        keep = [list(VARIANTS)[int(i)] for i in args.variants.split(",")]
+        names = list(VARIANTS)
+        try:
+            keep = [names[int(i)] for i in args.variants.split(",")]
+        except (ValueError, IndexError):
+            sys.exit("--variants: indices of " + "; ".join(f"{i} {n}" for i, n in enumerate(names)))
         for k in list(VARIANTS):
             if k not in keep:
                 del VARIANTS[k]
