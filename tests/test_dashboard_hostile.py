@@ -270,6 +270,8 @@ def test_contour_flood_is_bounded(served):
             assert time.monotonic() - t0 < 20
             assert _status("VmHWM") - rss0 < 200
             assert len(s.plan.contours[0]) == n0 and s.view["interval"] == 90.0
+            # the notice is sent while the server still works through the flood: wait for it to arrive
+            await c.until(lambda: any(t == "Value rejected" for t, _ in c.notes), what="a rejection notice")
             notes = [b for t, b in c.notes if t == "Value rejected"]
             assert 1 <= len(notes) <= 20                         # rate-limited, not one per message
     asyncio.run(scenario())
