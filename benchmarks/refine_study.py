@@ -1,6 +1,6 @@
 """Output-error refinement (docs/identification.md#output-error-refinement): does it predict better?
 
-    python benchmarks/refine_study.py                      # all parts (~15 min on 2 idle cores)
+    python benchmarks/refine_study.py                      # all parts (~30 min on 2 idle cores)
     python benchmarks/refine_study.py --part simman        # SIMMAN: HSVA fits, MARIN predictions
     python benchmarks/refine_study.py --part loo           # HSVA leave-one-out (the selection criterion)
     python benchmarks/refine_study.py --part dgps --seeds 20
