@@ -767,10 +767,18 @@ def test_bootstrap_and_advice_in_the_browser(browser, served, tmp_path):
         page.get_by_text("Uncertainty (bootstrap)").first.click()
         session.controls.boot_n.value = 16
         page.get_by_role("button", name="Run bootstrap").click()
-        end = time.monotonic() + 10
+        t_click = time.monotonic()
+        end = t_click + 60          # the launch itself may wait up to 30 s for a fit still computing
+        clicked_again = False
         while session.boot_job is None and time.monotonic() < end:
             time.sleep(0.05)
+            if not clicked_again and time.monotonic() - t_click > 15:
+                # once in CI the click on the just-expanded folder never reached the server (no
+                # job, no notice): a user would click again, and so does the test
+                page.get_by_role("button", name="Run bootstrap").click()
+                clicked_again = True
         assert session.boot_job is not None, session.notifications
+        print(f"bootstrap job started {time.monotonic() - t_click:.2f} s after the click")
         assert session.wait_bootstrap(120) and session.boot_job.state == "done", session.boot_job.text
         page.get_by_text("Ensemble of").first.wait_for(timeout=20_000)
         assert session.wait_idle(20)
