@@ -359,9 +359,8 @@ def fit_circle(x, y):
 def rudder_held_until(d, delta0, i_ex) -> int:
     """Last index of the rudder's turning plateau that starts after index i_ex (the last sample
     when the rudder is never taken off again): the last sample at >= 98 % of the plateau before
-    |delta - delta0| falls below half its maximum again (5-sample running median against spikes)."""
-    dm = pd.Series(d).rolling(5, center=True, min_periods=1).median().to_numpy() if len(d) >= 5 else np.asarray(d)
-    dev = np.abs(dm - delta0)
+    |delta - delta0| falls below half its maximum again (`_despiked` against spikes)."""
+    dev = np.abs(_despiked(d) - delta0)
     on = dev >= 0.5 * float(np.max(dev[i_ex:], initial=0.0))
     first = np.flatnonzero(on[i_ex:])
     if not first.size:
@@ -506,9 +505,14 @@ class _Rudder:
     lo: float
 
 
+def _despiked(d) -> np.ndarray:
+    """5-sample running median of the rudder signal against spikes (edges: the window shrinks,
+    pandas' rolling median)."""
+    return pd.Series(d).rolling(5, center=True, min_periods=1).median().to_numpy() if len(d) >= 5 else np.asarray(d)
+
+
 def _rudder_plateaus(d, delta0) -> _Rudder:
-    # 5-sample running median against spikes (edges: the window shrinks, pandas' rolling median)
-    dm = pd.Series(d).rolling(5, center=True, min_periods=1).median().to_numpy() if len(d) >= 5 else d
+    dm = _despiked(d)
     dev = dm - delta0
     A = float(np.max(np.abs(dev)))
     if A <= 0:

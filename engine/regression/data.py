@@ -162,7 +162,7 @@ END_SPIKE_RATIO = 5.0
 
 def _warn_end_spikes(name: str, kin: pd.DataFrame) -> None:
     """Warn when either end of a measured track (its first or last 2 %, at least 10 rows) carries
-    an acceleration END_SPIKE_RATIO times larger than anything inside it: a model being caught or
+    an acceleration END_SPIKE_RATIO times the 99.5th percentile inside it: a model being caught or
     stopped at the end of the basin, a logger started mid-manoeuvre.  No hull force explains it and
     the regression takes it in anyway (the end of MARIN tc_-35: 12x in sway, every regularisation
     then diverges).  On the 16 SIMMAN runs otherwise the largest end ratio is 2.8."""
