@@ -84,6 +84,12 @@ def _os_errors(fit, tracks, ship):
     return out
 
 
+def _time_outside(track):
+    """Seconds a predicted track spends outside the fitted envelope (NaN when not recorded)."""
+    exits = dict(track.meta.extra).get("envelope_exits") or []
+    return sum(e["t_end_s"] - e["t_start_s"] for e in exits) if isinstance(exits, list) else float("nan")
+
+
 def _turns(fit, ship):
     out = []
     for side in ("starboard", "port"):
@@ -93,8 +99,7 @@ def _turns(fit, ship):
             out.append(None)
             continue
         m = track_metrics(r.track, ship.L)
-        exits = dict(r.track.meta.extra).get("envelope_exits") or []
-        t_out = sum(e["t_end_s"] - e["t_start_s"] for e in exits) if isinstance(exits, list) else float("nan")
+        t_out = _time_outside(r.track)
         out.append((m["advance_L"], m["transfer_L"], m["tactical_diameter_L"], t_out, float(r.track.data["t_s"].iloc[-1])))
     return out
 
@@ -118,8 +123,7 @@ def _measured_turns(fit, turns, ship):
         if p is None or p.diverged or p.figures.get("tactical_diameter_L") is None:
             out.append(None)
             continue
-        exits = dict(p.track.meta.extra).get("envelope_exits") or []
-        t_out = sum(e["t_end_s"] - e["t_start_s"] for e in exits) if isinstance(exits, list) else float("nan")
+        t_out = _time_outside(p.track)
         dur = float(p.track.data["t_s"].iloc[-1] - p.track.data["t_s"].iloc[0])
         out.append((m["side"], (p.figures["advance_L"], m["advance_L"]),
                     (p.figures["tactical_diameter_L"], m["tactical_diameter_L"]), t_out, dur))
