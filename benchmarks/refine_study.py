@@ -6,6 +6,7 @@
     python benchmarks/refine_study.py --part dgps --seeds 20
     python benchmarks/refine_study.py --part simman --marin-turns DIR   # + the measured MARIN turns
     python benchmarks/refine_study.py --part extra-turn --marin-turns DIR --sets lar35
+    python benchmarks/refine_study.py --part asymmetry --marin-turns DIR --sets lar35
 
 The MARIN +-35 deg turning circles (MARIN_FREE_KVLCC2_tc_35_m.dat, ..._tc_-35_m.dat: SIMMAN 2008
 blind data, the same release as the MARIN zig-zags in ../shared) are not in ../shared.  They are
@@ -26,6 +27,9 @@ compared with its own measurement.  They are never fitted.
          refinement.
 (extra-turn) Real.  What one extra large-rudder trial buys: the HSVA zig-zags plus one measured
          MARIN 35 deg turn (up to its rudder release), then the other MARIN turn, never fitted.
+(asymmetry) Real.  Which way the port/starboard asymmetry points in the HSVA and the MARIN zig-zags,
+         and what the asymmetry terms the refinement fits on the HSVA zig-zags (Yuu, Nuu) do to the
+         measured MARIN turns (scaled by 0, 1, 3).
 (loo)    HSVA leave-one-out: the SVD options fixed at the full-set choice, refit on 9 zig-zags,
          refine, predict the held-out one at its measured condition; mean |overshoot error|.
 (dgps)   Synthetic.  MMG KVLCC2 (full scale): 10/10 and 20/20 zig-zags both sides plus the 35 deg
@@ -62,6 +66,7 @@ VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
             "refined, segment 2 L/U": {"segment_L": 2.0}, "refined, segment 3.5 L/U": {"segment_L": 3.5},
             "refined, segment 5 L/U": {"segment_L": 5.0}, "refined, segment 14 L/U": {"segment_L": 14.0},
             "refined, segment 28 L/U": {"segment_L": 28.0}}
+DEFAULT_VARIANT = "refined (defaults: mu 1e-2, rudder factor)"
 
 
 def _settings(spec, ship=None):
@@ -237,6 +242,38 @@ def part_extra_turn(set_name, turns_dir):
             print(f"    {'':<8} MARIN zig-zags: " + "  ".join(_fmt(e) for e in _os_errors(fit, marin, ship)))
 
 
+def part_asymmetry(set_name, turns_dir):
+    """Real data: which way the port/starboard asymmetry points in each facility's zig-zags, and what
+    the asymmetry terms fitted on the HSVA zig-zags (Yuu, Nuu of the refinement) do to the turns."""
+    import dataclasses
+
+    if not DATA.is_dir():
+        print("\n(asymmetry) skipped: data not present")
+        return
+    ship = shipid.load_ship("kvlcc2_simman")
+    hsva = _hsva(ship)
+    marin = {p.stem.replace("MARIN_FREE_KVLCC2_", ""): shipid.read_track(p) for p in sorted(DATA.glob("MARIN_*.dat"))}
+    base = shipid.fit(list(hsva.values()), ship, set_name)
+    pairs = (("HSVA 10/10", hsva["Z_10_10_S"], hsva["Z_10_10_P"]), ("HSVA 20/20", hsva["Z_20_10_S"], hsva["Z_20_10_P"]),
+             ("MARIN 10/10", marin["zz_-10_m"], marin["zz_10_m"]), ("MARIN 20/20", marin["zz_-20_m"], marin["zz_20_m"]))
+    print("\n(asymmetry) measured overshoots OS1/OS2 (deg), starboard-first | port-first | difference")
+    for lab, s_, p_ in pairs:
+        o = [tv.measured.get("overshoot_deg")[:2] for tv in shipid.validate(base, [s_, p_], ship=ship).tracks]
+        print(f"  {lab:<12} {o[0][0]:5.2f}/{o[0][1]:5.2f} | {o[1][0]:5.2f}/{o[1][1]:5.2f} | "
+              f"{o[0][0] - o[1][0]:+5.2f}/{o[0][1] - o[1][1]:+5.2f}")
+    turns = _marin_turns(turns_dir)
+    if not turns:
+        print("  (measured MARIN turns not given: --marin-turns DIR)")
+        return
+    out = shipid.refine(base, list(hsva.values()), ship=ship, settings=_settings({}, ship))
+    c = dict(out.fit.coefficients)
+    print(f"  refined {set_name}: Yuu {c['Yuu']:+.4g}, Nuu {c['Nuu']:+.4g} (SI); the MARIN turns with both scaled by k:")
+    for k in (0.0, 1.0, 3.0):
+        cc = tuple((n, v * k if n in ("Yuu", "Nuu") else v) for n, v in out.fit.coefficients)
+        fit = dataclasses.replace(out.fit, coefficients=cc)
+        print(f"    k = {k:g}: " + _fmt_measured_turns(_measured_turns(fit, turns, ship)))
+
+
 def part_loo(sets):
     if not DATA.is_dir():
         print("(loo) skipped: data not present")
@@ -250,6 +287,7 @@ def part_loo(sets):
         prov = dict(full.provenance)
         fixed = dict(ridge=prov["ridge_used"], added_mass="ridge", added_mass_weight=prov["added_mass_weight"])
         errs = {k: [] for k in VARIANTS}
+        fold = {k: {} for k in VARIANTS}          # held-out run -> mean |OS1|, |OS2| error (deg)
         div = dict.fromkeys(VARIANTS, 0)
         for k in keys:
             train = [hsva[j] for j in keys if j != k]
@@ -261,11 +299,22 @@ def part_loo(sets):
                     div[label] += 1
                 else:
                     errs[label].append(e)
+                    fold[label][k] = float(np.mean(np.abs(e)))
         print(f"  set {set_name} (SVD options fixed at the full-set choice: {fixed})")
+        ref = DEFAULT_VARIANT if DEFAULT_VARIANT in VARIANTS else None
+        if ref:
+            print(f"    'vs default': paired over the folds, mean difference of 'both' to '{ref}' "
+                  "+- its standard error (deg; negative = better than the default)")
         for label in VARIANTS:
             e = np.abs(np.array(errs[label]))
+            paired = ""
+            if ref and label != ref:
+                common = [k for k in fold[label] if k in fold[ref]]
+                dd = np.array([fold[label][k] - fold[ref][k] for k in common])
+                if dd.size > 1:
+                    paired = f"  vs default {dd.mean():+.2f} +- {dd.std(ddof=1) / np.sqrt(dd.size):.2f}"
             print(f"    {label:<34} OS1 {e[:, 0].mean():.2f}  OS2 {e[:, 1].mean():.2f}  both {e.mean():.2f}  "
-                  f"diverged {div[label]}")
+                  f"diverged {div[label]}{paired}")
 
 
 def part_dgps(seeds):
@@ -296,7 +345,7 @@ def part_dgps(seeds):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("simman", "extra-turn", "loo", "dgps", "all"), default="all")
+    ap.add_argument("--part", choices=("simman", "extra-turn", "asymmetry", "loo", "dgps", "all"), default="all")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--sets", default="lar35+Yuu,Nuu;lar35", help="term sets, separated by ';'")
     ap.add_argument("--marin-turns", default=os.environ.get("SHIPID_MARIN_TURNS"),
@@ -318,6 +367,8 @@ def main():
         part_simman(sets, args.marin_turns)
     if args.part in ("extra-turn", "all"):
         part_extra_turn(sets[-1], args.marin_turns)
+    if args.part in ("asymmetry", "all"):
+        part_asymmetry(sets[-1], args.marin_turns)
     if args.part in ("loo", "all"):
         part_loo(sets)
     if args.part in ("dgps", "all"):

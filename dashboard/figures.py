@@ -740,7 +740,7 @@ def set_banner_html(fit, refined=None) -> str:
 
 def refinement_html(refined, job=None) -> str:
     """The Refinement tab: status and reason, the multiple-shooting RMS per track and signal before
-    and after, the factors and the largest coefficient changes."""
+    and after, the factors, the largest coefficient changes and how the standard manoeuvres moved."""
     from shipid.engine.refine.settings import SIGNALS
     if refined is None:
         msg = "No refinement of the current fit yet: <b>Refine (output error)</b> in the control panel."
@@ -782,7 +782,30 @@ def refinement_html(refined, job=None) -> str:
     if res.checks:
         checks = "<div class='sid-note'>Standard manoeuvres with the refined set: " + "; ".join(
             f"{html.escape(c[0])} {'<b>diverges</b>' if c[1] else 'ok'}" for c in res.checks) + "</div>"
-    return _TABLE_CSS + head + table + changes + checks
+    return _TABLE_CSS + head + table + changes + checks + _shifts_html(res.shifts)
+
+
+def _shifts_html(shifts) -> str:
+    """The standard manoeuvres' tactical diameters and overshoots, SVD set -> refined set, with the
+    share of each outside the fitted envelope; a large move there is marked (engine Shift.large)."""
+    if not shifts:
+        return ""
+    names = {"tactical_diameter_L": ("Tactical diameter", "L"), "overshoot_1_deg": ("Overshoot 1", "°"),
+             "overshoot_2_deg": ("Overshoot 2", "°")}
+    rows = []
+    for sh in sorted(shifts, key=lambda x: not x.large):
+        name, unit = names.get(sh.figure, (sh.figure, ""))
+        ch = f"{100 * sh.change:+.1f} %" if unit == "L" else f"{sh.change:+.2f}°"
+        cl = " class='sid-bad'" if sh.large else ""
+        rows.append(f"<tr{cl}><td>{html.escape(sh.manoeuvre)}</td><td>{name}</td><td>{_fmt(sh.svd, 3)} {unit}</td>"
+                    f"<td>{_fmt(sh.refined, 3)} {unit}</td><td>{ch}</td><td>{100 * sh.outside:.0f} %</td></tr>")
+    n_large = sum(sh.large for sh in shifts)
+    note = (f"{n_large} moved where the fitted data do not reach (highlighted): nothing in the fit says whether "
+            "the refined or the SVD set is right there; a trial there decides it." if n_large else
+            "No large move outside the fitted data.")
+    return ("<div class='sid-note'>Standard manoeuvres, SVD set → refined set. " + note + "</div>"
+            "<table class='sid-t sid-shifts'><thead><tr><th>Manoeuvre</th><th>Figure</th><th>SVD</th><th>refined</th>"
+            "<th>change</th><th>outside envelope</th></tr></thead><tbody>" + "".join(rows) + "</tbody></table>")
 
 
 # ---------------------------------------------------------------------------------- uncertainty

@@ -536,6 +536,13 @@ def test_refine_in_the_browser_shows_progress_and_the_before_after_table(browser
         for name in r.settings.tracks:
             assert name in text
         assert "psi (deg)" in text and "before" in text and "after" in text
+        # how the refinement moved the manoeuvres nobody fitted, with the engine's figures
+        shifts = page.locator("table.sid-shifts")
+        shifts.wait_for(timeout=10_000)
+        text = shifts.inner_text()
+        td = [sh for sh in r.refine.result.shifts if sh.figure == "tactical_diameter_L"]
+        assert td and all(sh.manoeuvre in text for sh in td)
+        assert f"{td[0].svd:.3g}" in text and f"{td[0].refined:.3g}" in text
         page.get_by_role("tab", name="Coefficients").click()
         page.get_by_text("Refined set").first.wait_for(timeout=5_000)
         page.screenshot(path=str(tmp_path / "refined.png"))

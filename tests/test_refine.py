@@ -72,6 +72,47 @@ def test_clean_kvlcc2_refinement_never_worse_than_svd(kvlcc2_case):
     prov = dict(out.fit.provenance)["refine"]
     assert prov["status"] == "accepted" and prov["objective_after"] < prov["objective_before"]
     assert [c[0] for c in out.checks] and not any(c[1] for c in out.checks)
+    # on clean truth the refinement moves no standard manoeuvre by a warned amount (3 % TD, 1 deg)
+    assert out.shifts and not [sh.words() for sh in out.shifts if sh.large]
+
+
+@pytest.mark.shared_data
+def test_refinement_says_where_it_moved_predictions_outside_the_data():
+    """Four HSVA zig-zags (rudder <= 20 deg, drift < 13 deg): the refinement improves their replay and
+    moves the 35 deg turns, which lie almost wholly outside that envelope.  The fit cannot say
+    which set is right there, so the user is told: a warning naming the turns, and per manoeuvre the
+    SVD and refined figures -- the same figures `predict` gives with each set at that condition."""
+    from conftest import SHARED_DATA
+
+    from shipid.engine.condition import measured_condition
+
+    files = [SHARED_DATA / f"HSVA_CPMC_KVLCC2_{k}.dat" for k in ("Z_10_10_P", "Z_10_10_S", "Z_20_10_P", "Z_20_10_S")]
+    if not all(f.is_file() for f in files):
+        pytest.skip(f"shared data not found in {SHARED_DATA}")
+    ship = shipid.load_ship("kvlcc2_simman")
+    tracks = [shipid.read_track(f) for f in files]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        svd = shipid.fit(tracks, ship, "lar35")
+    with pytest.warns(ShipidWarning, match="moved predictions that lie mostly outside the fitted data") as rec:
+        out = shipid.refine(svd, tracks, ship=ship)
+    assert out.accepted, out.reason
+    moved = [str(w.message) for w in rec if "moved predictions" in str(w.message)][0]
+    assert "35 deg turn to port" in moved and "tactical diameter" in moved
+    cond = measured_condition(tracks[0], ship)
+    where = f"at {cond.speed:.4g} m/s, {cond.rps:.4g} rps (measured)"
+    sh = {s.manoeuvre: s for s in out.shifts if s.figure == "tactical_diameter_L"}[f"35 deg turn to port {where}"]
+    assert sh.large and sh.outside > 0.9
+    for fit, value in ((svd, sh.svd), (out.fit, sh.refined)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = shipid.predict(fit, shipid.TurningCircle(35.0, "port"), ship=ship, speed=cond.speed, rps=cond.rps)
+        assert track_metrics(res.track, ship.L)["tactical_diameter_L"] == pytest.approx(value, rel=1e-9)
+    exits = dict(res.track.meta.extra)["envelope_exits"]
+    t = res.track.data["t_s"]
+    assert sum(e["t_end_s"] - e["t_start_s"] for e in exits) / (t.iloc[-1] - t.iloc[0]) == pytest.approx(sh.outside)
+    assert "* 35 deg turn to port" in out.summary()
+    assert any(r[0] == sh.manoeuvre for r in dict(out.fit.provenance)["refine"]["shifts"])
 
 
 def test_clean_second_ship_refinement_never_worse_than_svd():
@@ -128,7 +169,8 @@ def test_unstable_set_is_reported_and_rejected_not_crashed(kvlcc2_case, monkeypa
     out = shipid.refine(bad, tracks, ship=ship, max_iter=3, factors=())
     assert any(te.diverged_before for te in out.tracks)
     assert all(math.isfinite(v) for te in out.tracks for v in te.before.values())
-    monkeypatch.setattr(core, "_standard_checks", lambda *a: [("35 deg turn to port", True, "speed above 3 U")])
+    monkeypatch.setattr(core, "_standard_runs",
+                        lambda *a: {"35 deg turn to port": (True, "speed above 3 U", {}, math.nan)})
     with pytest.warns(ShipidWarning, match="refinement rejected: standard manoeuvre"):
         out = shipid.refine(svd, tracks[:2], ship=ship, max_iter=4, factors=())
     assert not out.accepted and "35 deg turn to port" in out.reason

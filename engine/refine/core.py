@@ -32,6 +32,9 @@ Terms added: Yuu, Nuu (asymmetry) unless the set has them or is in the MMG form.
 Acceptance: the refined set is returned only if it lowers J and none of the standard manoeuvres
 (35 deg turns, 10/10 and 20/20 zig-zags, both sides, at the first track's measured condition and
 at the ship file's) diverges with it; otherwise the SVD set is returned with the reason (a warning).
+The same manoeuvres with the SVD set give the shifts (`RefineResult.shifts`, provenance 'shifts'):
+how far the refinement moved each tactical diameter and overshoot, and how much of that manoeuvre
+lies outside the fitted envelope; a large move there (SHIFT_TD, SHIFT_OVERSHOOT_DEG) is a warning.
 """
 from __future__ import annotations
 
@@ -76,6 +79,7 @@ class RefineResult:
     seconds: float
     changes: tuple                  # ((name, SVD value, refined value), ...) SI / factor
     checks: tuple = ()              # ((manoeuvre, diverged: bool, note), ...)
+    shifts: tuple = ()              # Shift: standard-manoeuvre figures, SVD set -> refined set
 
     def to_frame(self):
         import pandas as pd
@@ -107,6 +111,9 @@ class RefineResult:
         fac = [c for c in self.changes if c[0] in FACTORS]
         if fac:
             lines.append("  factors: " + ", ".join(f"{n} {a:.4g}" for n, _, a in fac))
+        if self.shifts:
+            lines.append("  standard manoeuvres, SVD set -> refined set (* = moved where the data do not reach):")
+            lines += [f"  {'*' if sh.large else ' '} {sh.words()}" for sh in self.shifts]
         return "\n".join(lines)
 
     def __repr__(self) -> str:
@@ -353,13 +360,51 @@ def _track_errors(prob: _Problem, res, fail) -> list:
     return out
 
 
-def _standard_checks(fit_result, ship, tracks) -> list:
-    """(label, diverged, note) of the 35 deg turns and 10/10, 20/20 zig-zags both sides with the set,
-    at the condition of the first track whose condition can be measured (speed, rps) and at the ship
-    file's (its approach speed, rps trimmed): the two a user predicts at."""
+#: a refinement that moves a standard manoeuvre by more than this, where that manoeuvre is mostly
+#: outside the fitted envelope, is warned about: half the 6 % asked of a turning prediction, and
+#: the 1 deg asked of a zig-zag's first overshoot (docs/identification.md#output-error-refinement)
+SHIFT_TD = 0.03
+SHIFT_OVERSHOOT_DEG = 1.0
+#: "mostly outside": more than this fraction of the manoeuvre's time outside the fitted envelope
+SHIFT_OUTSIDE = 0.5
+
+
+@dataclass(frozen=True)
+class Shift:
+    """How the refinement moved one figure of a standard manoeuvre (SVD set -> refined set)."""
+    manoeuvre: str
+    figure: str                     # 'tactical_diameter_L' | 'overshoot_1_deg' | 'overshoot_2_deg'
+    svd: float
+    refined: float
+    outside: float                  # fraction of the refined prediction's time outside the envelope
+
+    @property
+    def change(self) -> float:
+        """Relative change for a diameter, degrees for an overshoot."""
+        return self.refined / self.svd - 1.0 if self.figure.endswith("_L") else self.refined - self.svd
+
+    @property
+    def large(self) -> bool:
+        lim = SHIFT_TD if self.figure.endswith("_L") else SHIFT_OVERSHOOT_DEG
+        return abs(self.change) > lim and self.outside > SHIFT_OUTSIDE
+
+    def words(self) -> str:
+        unit, ch = ("L", f"{100 * self.change:+.1f} %") if self.figure.endswith("_L") else ("deg", f"{self.change:+.2f} deg")
+        name = {"tactical_diameter_L": "tactical diameter", "overshoot_1_deg": "first overshoot",
+                "overshoot_2_deg": "second overshoot"}[self.figure]
+        return (f"{self.manoeuvre}: {name} {self.svd:.3g} -> {self.refined:.3g} {unit} ({ch}; "
+                f"{100 * self.outside:.0f} % of it outside the fitted envelope)")
+
+
+def _standard_runs(fit_result, ship, tracks) -> dict:
+    """label -> (diverged, note, figures, fraction outside the envelope) of the 35 deg turns and
+    10/10, 20/20 zig-zags both sides with the set, at the condition of the first track whose condition
+    can be measured (speed, rps) and at the ship file's (its approach speed, rps trimmed): the two a
+    user predicts at."""
     import warnings
 
     from ..condition import measured_condition
+    from ..metrics import track_metrics
     from ..sim import TurningCircle, ZigZag, predict
 
     conditions = []
@@ -374,18 +419,45 @@ def _standard_checks(fit_result, ship, tracks) -> list:
     mans = [(f"35 deg turn to {s}", TurningCircle(35.0, s)) for s in ("starboard", "port")]
     mans += [(f"zig-zag {a}/{a} first to {s}", ZigZag(float(a), float(a), s)) for a in (10, 20)
              for s in ("starboard", "port")]
-    out = []
+    out = {}
     for speed, rps, where in conditions:
         for label, man in mans:
+            key = f"{label} {where}"
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 try:
                     res = predict(fit_result, ship, man, speed=speed, rps=rps)
-                    out.append((f"{label} {where}", bool(res.diverged),
-                                getattr(res, "reason", "") if res.diverged else ""))
                 except InputError as e:
-                    out.append((f"{label} {where}", True, str(e)))
+                    out[key] = (True, str(e), {}, float("nan"))
+                    continue
+            if res.diverged:
+                out[key] = (True, getattr(res, "reason", ""), {}, float("nan"))
+                continue
+            m = track_metrics(res.track, ship.L)
+            figs = {}
+            if m.get("tactical_diameter_L") is not None:
+                figs["tactical_diameter_L"] = float(m["tactical_diameter_L"])
+            for i, o in enumerate((m.get("overshoot_deg") or [])[:2]):
+                figs[f"overshoot_{i + 1}_deg"] = float(o)
+            t = res.track.data[C.T].to_numpy(float)
+            exits = dict(res.track.meta.extra).get("envelope_exits") or []
+            span = float(t[-1] - t[0]) if t.size > 1 else 0.0
+            outside = (sum(e["t_end_s"] - e["t_start_s"] for e in exits) / span) if span > 0 else 0.0
+            out[key] = (False, "", figs, min(max(outside, 0.0), 1.0))
     return out
+
+
+def _shifts(svd_runs: dict, refined_runs: dict) -> tuple:
+    """Shift per figure of every standard manoeuvre that neither set diverges on."""
+    out = []
+    for key, (div, _, figs, outside) in refined_runs.items():
+        b = svd_runs.get(key)
+        if div or b is None or b[0]:
+            continue
+        for fig, val in figs.items():
+            if fig in b[2] and (not fig.endswith("_L") or b[2][fig] > 0):
+                out.append(Shift(key, fig, b[2][fig], val, outside))
+    return tuple(out)
 
 
 def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSettings(), *, data=None,
@@ -463,6 +535,7 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
                       nondimensional=primed, set_name=result.set_name + ("+" + ",".join(added) if added else ""),
                       equations=eqs, factors=check_factors({k: round(v, 12) for k, v in factors.items()}))
     checks: list = []
+    shifts: tuple = ()
     status, reason = "accepted", ""
     if sol.status < 0:
         status, reason = "not converged", f"the solver failed: {sol.message}"
@@ -471,15 +544,26 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
     elif settings.check:
         if progress is not None:
             progress(0.99, "refining: checking the standard manoeuvres")
-        checks = _standard_checks(refined, ship, tracks)
+        runs = _standard_runs(refined, ship, tracks)
+        checks = [(k, v[0], v[1]) for k, v in runs.items()]
         bad = [c for c in checks if c[1]]
         if bad:
             status, reason = "rejected", "standard manoeuvre(s) diverge with the refined set: " + "; ".join(
                 f"{c[0]}{' (' + c[2] + ')' if c[2] else ''}" for c in bad)
+        else:
+            shifts = _shifts(_standard_runs(result, ship, tracks), runs)
     accepted = status == "accepted"
-    info.update(status=status, reason=reason, checks=tuple((c[0], c[1]) for c in checks))
+    info.update(status=status, reason=reason, checks=tuple((c[0], c[1]) for c in checks),
+                shifts=tuple((sh.manoeuvre, sh.figure, sh.svd, sh.refined, sh.outside) for sh in shifts))
     if accepted:
         out_fit = replace(refined, provenance=tuple(result.provenance) + (("refine", info),))
+        large = [sh for sh in shifts if sh.large]
+        if large:
+            warn("the refinement moved predictions that lie mostly outside the fitted data, where nothing "
+                 "in the fit says whether the refined or the SVD set is right: " + "; ".join(
+                     sh.words() for sh in large[:4]) + (f" (and {len(large) - 4} more)" if len(large) > 4 else "")
+                 + ". A trial there decides it (shipid advise --target turning:35:port|starboard ranks "
+                 "the candidates); the SVD set is in the fit without --refine.")
     else:
         warn(f"refinement {status}: {reason}; the SVD set is kept")
         # the SVD set, with the attempt on record (its coefficients and factors are untouched)
@@ -487,4 +571,4 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
     if progress is not None:
         progress(1.0, f"refinement {status}")
     return RefineResult(out_fit, accepted, status, reason, tracks_err, cost0, cost1, n_eval[0],
-                        time.perf_counter() - t0, changes, tuple(checks))
+                        time.perf_counter() - t0, changes, tuple(checks), shifts)
