@@ -7,6 +7,7 @@
     python benchmarks/refine_study.py --part simman --marin-turns DIR   # + the measured MARIN turns
     python benchmarks/refine_study.py --part extra-turn --marin-turns DIR --sets lar35
     python benchmarks/refine_study.py --part asymmetry --marin-turns DIR --sets lar35
+    python benchmarks/refine_study.py --part svd-factor --marin-turns DIR --sets lar35
 
 The MARIN +-35 deg turning circles (MARIN_FREE_KVLCC2_tc_35_m.dat, ..._tc_-35_m.dat: SIMMAN 2008
 blind data, the same release as the MARIN zig-zags in ../shared) are not in ../shared.  They are
@@ -30,6 +31,10 @@ compared with its own measurement.  They are never fitted.
 (asymmetry) Real.  Which way the port/starboard asymmetry points in the HSVA and the MARIN zig-zags,
          and what the asymmetry terms the refinement fits on the HSVA zig-zags (Yuu, Nuu) do to the
          measured MARIN turns (scaled by 0, 1, 3).
+(svd-factor) Real.  The rudder normal-force factor in the SVD step: F_N x c before the fit, for c
+         0.9 ... 1.3; the equation residual, the refinement's shooting objective and the HSVA
+         self-prediction of each, the MARIN runs reported; leave-one-out with c chosen by
+         self-prediction on the training runs.
 (loo)    HSVA leave-one-out: the SVD options fixed at the full-set choice, refit on 9 zig-zags,
          refine, predict the held-out one at its measured condition; mean |overshoot error|.
 (dgps)   Synthetic.  MMG KVLCC2 (full scale): 10/10 and 20/20 zig-zags both sides plus the 35 deg
@@ -65,7 +70,9 @@ VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
             "refined, no Yuu/Nuu": {"asymmetry": False},
             "refined, segment 2 L/U": {"segment_L": 2.0}, "refined, segment 3.5 L/U": {"segment_L": 3.5},
             "refined, segment 5 L/U": {"segment_L": 5.0}, "refined, segment 14 L/U": {"segment_L": 14.0},
-            "refined, segment 28 L/U": {"segment_L": 28.0}}
+            "refined, segment 28 L/U": {"segment_L": 28.0},
+            "refined, psi weight 4": {"signals": (("psi", 4.0), ("r", 1.0), ("v", 1.0), ("u", 1.0))},
+            "refined, v and u weight 0.25": {"signals": (("psi", 1.0), ("r", 1.0), ("v", 0.25), ("u", 0.25))}}
 DEFAULT_VARIANT = "refined (defaults: mu 1e-2, rudder factor)"
 
 
@@ -274,6 +281,84 @@ def part_asymmetry(set_name, turns_dir):
         print(f"    k = {k:g}: " + _fmt_measured_turns(_measured_turns(fit, turns, ship)))
 
 
+def _svd_with_rudder_factor(tracks, ship, set_name, c, fixed):
+    """The SVD fit with the ship file's rudder normal force scaled by c (the factor kept with the set)."""
+    import dataclasses
+
+    from shipid.engine.factors import apply_factors
+
+    f = shipid.fit(tracks, apply_factors(ship, {"rudder_force": c}), set_name, **fixed)
+    return dataclasses.replace(f, factors=(("rudder_force", c),))
+
+
+def _self_error(fit, tracks, ship):
+    """Mean |OS1|, |OS2| error (deg) of the tracks predicted at their measured conditions; inf if one diverges."""
+    e = _os_errors(fit, tracks, ship)
+    return float(np.mean([abs(x) for y in e for x in y])) if all(e) else float("inf")
+
+
+def part_svd_factor(set_name, turns_dir):
+    """Real data: the rudder normal-force factor in the SVD step.  For each c the ship file's F_N is
+    scaled by c and the hull refitted (equation error); c is then judged by the fit's own criteria --
+    the equation residual, the multiple-shooting objective J of the refinement at the SVD solution,
+    the HSVA self-prediction -- and the MARIN runs are reported.  Then HSVA leave-one-out with c chosen
+    on the nine training runs by self-prediction, SVD and refined on top."""
+    import dataclasses
+
+    from shipid.engine.refine import core
+    from shipid.engine.regression.data import regression_data
+
+    if not DATA.is_dir():
+        print("\n(svd-factor) skipped: data not present")
+        return
+    ship = shipid.load_ship("kvlcc2_simman")
+    hsva = _hsva(ship)
+    keys = list(hsva)
+    own = list(hsva.values())
+    marin = [shipid.read_track(p) for p in sorted(DATA.glob("MARIN_*.dat"))]
+    turns = _marin_turns(turns_dir)
+    prov = dict(shipid.fit(own, ship, set_name).provenance)
+    fixed = dict(ridge=prov["ridge_used"], added_mass="ridge", added_mass_weight=prov["added_mass_weight"])
+    grid = (0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.25, 1.3)
+
+    def shooting_objective(fit):
+        st = dataclasses.replace(fit.settings, h=dict(fit.provenance).get("h_s", fit.settings.h))
+        prob = core._problem(fit, own, ship, regression_data(own, ship, st),
+                             shipid.RefineSettings(factors=(), asymmetry=False).validated())
+        p0 = np.zeros(len(prob.names))
+        f0 = prob.vector(p0, prob.simulate(p0)[0])
+        return float(f0 @ f0)
+
+    print(f"\n(svd-factor) set {set_name}, 10 HSVA zig-zags, SVD options {fixed}; rudder F_N x c before the fit")
+    print("  c    | residual X/Y/N (/ c=1) | shooting J | HSVA self (deg) | MARIN OS1/OS2 errors | MARIN turns")
+    fits = {}
+    for c in grid:
+        f = _svd_with_rudder_factor(own, ship, set_name, c, fixed)
+        fits[c] = (f, [e.residual_rms for e in f.equations])
+    ref = fits[1.0][1]
+    for c in grid:
+        f, rr = fits[c]
+        mt = _fmt_measured_turns(_measured_turns(f, turns, ship)) if turns else "(--marin-turns not given)"
+        print(f"  {c:4.2f} | " + "/".join(f"{a / b:.4f}" for a, b in zip(rr, ref)) +
+              f" | {shooting_objective(f):.5f} | {_self_error(f, own, ship):.3f} | "
+              + "  ".join(_fmt(e) for e in _os_errors(f, marin, ship)) + f" | {mt}", flush=True)
+    print("  leave-one-out, c chosen on the nine training runs by self-prediction (mean |OS error| of the held-out run):")
+    errs = {"SVD, c chosen": [], "refined from it": []}
+    for k in keys:
+        train = [hsva[j] for j in keys if j != k]
+        c = min(grid, key=lambda x: _self_error(_svd_with_rudder_factor(train, ship, set_name, x, fixed), train, ship))
+        f = _svd_with_rudder_factor(train, ship, set_name, c, fixed)
+        g = shipid.refine(f, train, ship=ship, settings=_settings({}, ship)).fit
+        for lab, h in (("SVD, c chosen", f), ("refined from it", g)):
+            e = _os_errors(h, [hsva[k]], ship)[0]
+            errs[lab].append(e if e else [np.nan, np.nan])
+        print(f"    held out {k:<10} c {c:.2f}", flush=True)
+    for lab, e in errs.items():
+        a = np.abs(np.array(e, float))
+        print(f"    {lab:<16} OS1 {np.nanmean(a[:, 0]):.2f}  OS2 {np.nanmean(a[:, 1]):.2f}  both {np.nanmean(a):.2f}  "
+              f"diverged {int(np.isnan(a[:, 0]).sum())}")
+
+
 def part_loo(sets):
     if not DATA.is_dir():
         print("(loo) skipped: data not present")
@@ -345,7 +430,7 @@ def part_dgps(seeds):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("simman", "extra-turn", "asymmetry", "loo", "dgps", "all"), default="all")
+    ap.add_argument("--part", choices=("simman", "extra-turn", "asymmetry", "svd-factor", "loo", "dgps", "all"), default="all")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--sets", default="lar35+Yuu,Nuu;lar35", help="term sets, separated by ';'")
     ap.add_argument("--marin-turns", default=os.environ.get("SHIPID_MARIN_TURNS"),
@@ -369,6 +454,8 @@ def main():
         part_extra_turn(sets[-1], args.marin_turns)
     if args.part in ("asymmetry", "all"):
         part_asymmetry(sets[-1], args.marin_turns)
+    if args.part in ("svd-factor", "all"):
+        part_svd_factor(sets[-1], args.marin_turns)
     if args.part in ("loo", "all"):
         part_loo(sets)
     if args.part in ("dgps", "all"):
