@@ -72,7 +72,8 @@ VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
             "refined, segment 5 L/U": {"segment_L": 5.0}, "refined, segment 14 L/U": {"segment_L": 14.0},
             "refined, segment 28 L/U": {"segment_L": 28.0},
             "refined, psi weight 4": {"signals": (("psi", 4.0), ("r", 1.0), ("v", 1.0), ("u", 1.0))},
-            "refined, v and u weight 0.25": {"signals": (("psi", 1.0), ("r", 1.0), ("v", 0.25), ("u", 0.25))}}
+            "refined, v and u weight 0.25": {"signals": (("psi", 1.0), ("r", 1.0), ("v", 0.25), ("u", 0.25))},
+            "refined, mu 3e-2": {"weight": 3e-2}, "refined, mu 1e-1": {"weight": 1e-1}}
 DEFAULT_VARIANT = "refined (defaults: mu 1e-2, rudder factor)"
 
 
@@ -164,6 +165,17 @@ def _hsva(ship):
     return {k: v for k, v in tracks.items() if not k.endswith("_01")}
 
 
+def _warned_shifts(out):
+    """The refinement's warned moves of standard manoeuvres outside the fitted data, in short."""
+    large = [sh for sh in out.shifts if sh.large]
+    if not large:
+        return "no warned move outside the fitted data"
+    short = [f"{sh.manoeuvre.split(' at ')[0]} ({'measured' if 'measured' in sh.manoeuvre else 'file'} condition) "
+             f"{sh.figure.split('_')[0]}{'' if sh.figure.endswith('_L') else ' ' + sh.figure.split('_')[1]} "
+             + (f"{100 * sh.change:+.1f} %" if sh.figure.endswith("_L") else f"{sh.change:+.2f} deg") for sh in large]
+    return f"warned moves outside the fitted data: {'; '.join(short)}"
+
+
 def _fmt(e):
     return "diverged" if e is None else f"{e[0]:+5.2f}/{e[1]:+5.2f}"
 
@@ -197,7 +209,7 @@ def part_simman(sets, turns_dir=None):
                 fit = out.fit
                 fac = ", ".join(f"{k} {v:.3f}" for k, v in fit.factors)
                 info = (f"{out.status}, objective {out.cost_before:.4g} -> {out.cost_after:.4g}, {out.seconds:.1f} s"
-                        + (f", {fac}" if fac else ""))
+                        + (f", {fac}" if fac else "") + f"; {_warned_shifts(out)}")
             self_e = _os_errors(fit, own, ship)
             self_mean = np.mean([abs(x) for e in self_e if e for x in e]) if all(self_e) else float("nan")
             me = _os_errors(fit, marin, ship)
@@ -243,7 +255,7 @@ def part_extra_turn(set_name, turns_dir):
         t0 = time.perf_counter()
         base = shipid.fit(train, ship, set_name)
         out = shipid.refine(base, train, ship=ship, settings=_settings({}, ship))
-        print(f"  {lab}: fit + refine {time.perf_counter() - t0:.1f} s, refinement {out.status}")
+        print(f"  {lab}: fit + refine {time.perf_counter() - t0:.1f} s, refinement {out.status}; {_warned_shifts(out)}")
         for fl, fit in (("SVD", base), ("refined", out.fit)):
             print(f"    {fl:<8} turns: " + _fmt_measured_turns(_measured_turns(fit, turns, ship)))
             print(f"    {'':<8} MARIN zig-zags: " + "  ".join(_fmt(e) for e in _os_errors(fit, marin, ship)))
