@@ -299,9 +299,13 @@ class Session(BootstrapSession):
             if not valid:
                 self.notify("Refinement discarded", "the fit settings changed while it ran.", color="orange")
             elif res.accepted:
+                moved = sum(sh.large for sh in res.shifts)
                 self.notify("Refinement accepted", f"{res.status}: objective {res.cost_before:.4g} → "
                             f"{res.cost_after:.4g} in {res.seconds:.1f} s; the refined set is used for the predictions "
-                            "and tables (results tab 'Refinement').", color="green", seconds=8.0)
+                            "and tables (results tab 'Refinement')."
+                            + (f" It moved {moved} standard-manoeuvre figure(s) where the fitted data do not reach: "
+                               "see the table there." if moved else ""),
+                            color="orange" if moved else "green", seconds=12.0 if moved else 8.0)
             else:
                 self.notify(f"Refinement {res.status}", f"{res.reason}. The SVD set is kept.", color="orange",
                             seconds=15.0)
