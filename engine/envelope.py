@@ -115,6 +115,17 @@ def summary(exits: list[Excursion], track) -> str:
             f"run, {len(exits)} segment(s)): " + ", ".join(parts) + "; it is an extrapolation there")
 
 
+def outside_fraction(track) -> float:
+    """Share (0..1) of a guarded prediction's time outside the fitted envelope, from the exits its
+    metadata records ('envelope_exits', engine/sim/predict.py); 0 when none are recorded."""
+    exits = dict(track.meta.extra).get("envelope_exits") or []
+    t = track.data[C.T]
+    span = float(t.iloc[-1] - t.iloc[0]) if len(t) > 1 else 0.0
+    if not exits or span <= 0:
+        return 0.0
+    return min(max(sum(e["t_end_s"] - e["t_start_s"] for e in exits) / span, 0.0), 1.0)
+
+
 def as_json(exits: list[Excursion]) -> list:
     return [{"t_start_s": e.t_start, "t_end_s": e.t_end, "quantities": list(e.quantities),
              "worst": [{"quantity": q, "value": v, "limit": lim} for q, v, lim in e.worst]} for e in exits]

@@ -404,6 +404,7 @@ def _standard_runs(fit_result, ship, tracks) -> dict:
     import warnings
 
     from ..condition import measured_condition
+    from ..envelope import outside_fraction
     from ..metrics import track_metrics
     from ..sim import TurningCircle, ZigZag, predict
 
@@ -439,11 +440,7 @@ def _standard_runs(fit_result, ship, tracks) -> dict:
                 figs["tactical_diameter_L"] = float(m["tactical_diameter_L"])
             for i, o in enumerate((m.get("overshoot_deg") or [])[:2]):
                 figs[f"overshoot_{i + 1}_deg"] = float(o)
-            t = res.track.data[C.T].to_numpy(float)
-            exits = dict(res.track.meta.extra).get("envelope_exits") or []
-            span = float(t[-1] - t[0]) if t.size > 1 else 0.0
-            outside = (sum(e["t_end_s"] - e["t_start_s"] for e in exits) / span) if span > 0 else 0.0
-            out[key] = (False, "", figs, min(max(outside, 0.0), 1.0))
+            out[key] = (False, "", figs, outside_fraction(res.track))
     return out
 
 
