@@ -21,6 +21,8 @@ from shipid.engine.errors import InputError
 from shipid.engine.kinematics import track_kinematics
 from shipid.engine.metrics import track_metrics
 from shipid.engine.regression import FitSettings, default_h, fit, regression_data
+from shipid.engine.factors import apply_factors
+from shipid.engine.regression.data import KN, KX, KY, known_forces, known_source
 from shipid.engine.regression.decompose import decompose
 from shipid.engine.regression.terms import TermSet, parse_term, preset
 from shipid.engine.ship import Ship
@@ -285,7 +287,14 @@ class Pipeline:
             return decompose(coeffs, kin, self.ship, xg=s.xg, known=known), "predicted manoeuvre (fitted set)"
         idx = s.tracks.index(target)
         rows = _decimate(data[data["track"] == idx]).reset_index(drop=True)
-        return decompose(coeffs, rows, self.ship, xg=s.xg), f"fitted data of track '{target}'"
+        known = None
+        factors = dict(getattr(result, "factors", ()) or ())
+        if factors and known_source(rows, result.settings.known) != "columns":
+            # the regression data's known forces are the plain ship's: a refined set's rudder and
+            # propeller factors change them, as they do in every prediction with the set
+            k = known_forces(rows, apply_factors(self.ship, factors), result.settings.known, where=target)
+            known = {"X": k[KX].to_numpy(), "Y": k[KY].to_numpy(), "N": k[KN].to_numpy()}
+        return decompose(coeffs, rows, self.ship, xg=s.xg, known=known), f"fitted data of track '{target}'"
 
     # -- all ---------------------------------------------------------------------------------
     def current_set(self, s: Settings, fit_key: tuple, result, refined=None, ensemble=None):

@@ -231,7 +231,9 @@ def fit(tracks: "Track | Sequence[Track]", ship: "str | Ship | None" = None, ter
     s = resolve_ship(ship, tracks, check=False)              # _fit checks the tracks against it
     st = replace(settings or FitSettings(), **options).validated()
     if isinstance(fixed, FitResult):
-        fixed = dict(fixed.coefficients)
+        from .factors import fixable_coefficients
+
+        fixed = fixable_coefficients(fixed, "fixed")
     res = _fit(tracks, s, term_set(terms, exclude), st, fixed=fixed, weights=weights)
     from .errors import warn
 

@@ -207,7 +207,9 @@ def cmd_fit(args):
     settings = settings_from(args, FitSettings)
     fixed = None
     if args.fix:
-        fixed = dict(load_fit(args.fix).coefficients)
+        from .factors import fixable_coefficients
+
+        fixed = fixable_coefficients(load_fit(args.fix), f"--fix {args.fix}")
         if args.fix_names:
             names = [n for n in args.fix_names.split(",") if n]
             missing = [n for n in names if n not in fixed]

@@ -64,3 +64,16 @@ def apply_factors(ship, factors) -> "object":
     w = f.get("wake", 1.0)
     prop = replace(prop, w_P0=1.0 - w * (1.0 - prop.w_P0))
     return replace(ship, rudder=rud, propeller=prop)
+
+
+def fixable_coefficients(fit, where: str) -> dict:
+    """The coefficients of an earlier fit to fix in a sequential fit (thesis §7.7.1); InputError when
+    the set carries rudder/propeller factors: its coefficients hold together with those factors,
+    while the new fit's known forces are the ship file's (fix them from the SVD fit instead)."""
+    active = {k: v for k, v in fit.factors if v != 1.0}
+    if active:
+        raise InputError(f"{where}: the set carries rudder/propeller factors "
+                         f"({', '.join(f'{k} {v:.4g}' for k, v in active.items())}, from a refinement); its "
+                         "coefficients belong with them, not with the ship file's known forces: fix the "
+                         "coefficients of the SVD fit (without --refine)")
+    return dict(fit.coefficients)

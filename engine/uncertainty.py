@@ -538,6 +538,12 @@ def bootstrap(source, tracks=None, *, ship=None, terms="lar35", n: int = 100, me
     check_executor(workers, scheduler)
     if isinstance(source, FitResult):
         base = source
+        if "refine" in dict(base.provenance) or base.factors:
+            # members are SVD refits: they cannot carry the refinement's coefficients and factors, so
+            # their spread would not be the refined set's (its point values fall outside their bands)
+            raise InputError("bootstrap of a refined set (or one with rudder/propeller factors) is not "
+                             "supported: the members would be SVD refits without the refinement; "
+                             "bootstrap the SVD fit (shipid.fit without refine)")
         if tracks is None:
             raise InputError("bootstrap of a FitResult needs the tracks it was fitted on (tracks=...)")
         tracks = [tracks] if isinstance(tracks, Track) else list(tracks)

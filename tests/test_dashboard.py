@@ -567,6 +567,14 @@ def test_refinement_replaces_the_fit_until_the_fit_settings_change(session):
     assert r.refine is not None and r.refine.result.accepted and r.svd_fit is svd
     assert r.fit is r.refine.result.fit and r.fit is not svd and r.fit.factors
     assert r.metrics_pred["tactical_diameter_L"] != td_svd                  # predictions use the refined set
+    # the force breakdown on a fitted track uses the refined rudder factor too: Y_R is proportional
+    # to the rudder normal force, so the known side force is the plain ship's times the factor
+    c = dict(r.fit.factors)["rudder_force"]
+    assert "fitted data" in r.forces_label and abs(c - 1.0) > 1e-3
+    idx = r.settings.tracks.index(r.forces_label.split("'")[1])
+    plain = r.data[r.data["track"] == idx].set_index("t_s")["known_Y_N"]
+    fy = r.forces["Y"].set_index("t_s")["known"]
+    assert np.allclose(fy.to_numpy(), c * plain.loc[fy.index].to_numpy(), rtol=1e-9, atol=1e-9)
     assert "Refined set" in session.figures["set_banner"]
     html = session.figures["refinement"]
     assert "sid-refine" in html and all(n in html for n in r.settings.tracks)

@@ -150,6 +150,16 @@ def test_factors_round_trip_and_apply_in_predictions(kvlcc2_case, tmp_path):
         shipid.read_coefficients(bad)
     with pytest.raises(InputError, match="unknown factor"):
         check_factors({"rudder": 1.0})
+    # a sequential fit may not fix coefficients that hold only together with their factors
+    tracks = _zigzags(ship, 1.0)[:2]
+    with pytest.raises(InputError, match="fixed: the set carries rudder/propeller factors \\(rudder_force 1.3"):
+        shipid.fit(tracks, ship, "lar35", h=1.0, fixed=back)
+    shipid.write_track(tracks[0], tmp_path / "zz.csv")
+    proc = subprocess.run([sys.executable, "-m", "shipid", "fit", str(tmp_path / "zz.csv"), "--h", "1", "--fix",
+                           str(path), "--out", str(tmp_path / "seq.json")], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 2 and "--fix" in proc.stderr and "factors" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "seq.json").exists()
     with pytest.raises(InputError, match="outside"):
         check_factors({"wake": 50.0})
 
@@ -168,15 +178,45 @@ def test_unstable_set_is_reported_and_rejected_not_crashed(kvlcc2_case, monkeypa
     bad = replace(svd, coefficients=tuple(coeffs.items()))
     out = shipid.refine(bad, tracks, ship=ship, max_iter=3, factors=())
     assert any(te.diverged_before for te in out.tracks)
+    t_end = max(float(t.data["t_s"].iloc[-1]) for t in tracks)
+    for te in out.tracks:            # (segment start, time it diverged), inside the track
+        assert all(0.0 <= a < b <= t_end for a, b in te.diverged_before)
     assert all(math.isfinite(v) for te in out.tracks for v in te.before.values())
+    assert "diverged at" in out.summary()
     monkeypatch.setattr(core, "_standard_runs",
                         lambda *a: {"35 deg turn to port": (True, "speed above 3 U", {}, math.nan)})
     with pytest.warns(ShipidWarning, match="refinement rejected: standard manoeuvre"):
-        out = shipid.refine(svd, tracks[:2], ship=ship, max_iter=4, factors=())
+        out = shipid.refine(svd, tracks[:2], ship=ship, factors=())
     assert not out.accepted and "35 deg turn to port" in out.reason
+    # the stub says the SVD set diverges there as well: the reason must not imply the fallback is safe
+    assert "the SVD set diverges on 1 of them too" in out.reason
     assert out.fit.coefficients == svd.coefficients and out.fit.factors == svd.factors
     prov = dict(out.fit.provenance)          # 'refine' means refined; a rejected attempt is kept apart
     assert "refine" not in prov and prov["refine_attempt"]["status"] == "rejected"
+
+
+def test_evaluation_limit_is_not_convergence(kvlcc2_case):
+    """MINPACK stopping at its evaluation limit has not found a minimum: the SVD set comes back
+    with a warning that says so and how to go further (the issue: a refinement that does not
+    converge gives a warning and the SVD set)."""
+    ship, tracks, svd, _ = kvlcc2_case
+    with pytest.warns(ShipidWarning, match="refinement not converged: .*evaluation limit \\(1, --refine-iterations\\)"):
+        out = shipid.refine(svd, tracks, ship=ship, max_iter=1)
+    assert out.status == "not converged" and not out.accepted
+    assert out.fit.coefficients == svd.coefficients and out.fit.factors == svd.factors
+
+
+def test_ship_without_hull_model_is_checked_at_the_measured_condition(kvlcc2_case):
+    """A ship file without [hull] cannot trim rps, so the standard manoeuvres are predicted at the
+    tracks' measured condition only; that is not a divergence and must not reject the refinement."""
+    from dataclasses import replace
+
+    ship, tracks, svd, _ = kvlcc2_case
+    bare = replace(ship, hull=None)
+    out = shipid.refine(svd, tracks, ship=bare)
+    assert out.checks and all("(measured)" in name for name, _, _ in out.checks)
+    assert out.accepted, out.reason
+    assert not any(diverged for _, diverged, _ in out.checks)
 
 
 def test_settings_are_checked():

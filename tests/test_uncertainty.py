@@ -148,6 +148,18 @@ def test_bootstrap_of_a_fit_needs_its_tracks(clean):
         shipid.bootstrap(clean[2], n=4)
 
 
+def test_bootstrap_of_a_refined_set_is_refused(clean):
+    """Members are SVD refits: a refined set's coefficients and factors would lie outside their own
+    bands, so the library refuses it as the CLI does (--bootstrap with --refine)."""
+    from dataclasses import replace
+
+    ship, tracks, fit, _ = clean
+    refined = replace(fit, factors=(("rudder_force", 1.1),),
+                      provenance=tuple(fit.provenance) + (("refine", {"status": "accepted"}),))
+    with pytest.raises(InputError, match="bootstrap of a refined set"):
+        shipid.bootstrap(refined, tracks, n=4)
+
+
 def test_coefficient_file_round_trip_with_ensemble(clean, tmp_path):
     ship, tracks, fit, _ = clean
     ens = shipid.bootstrap(fit, tracks, n=3, method="blocks", manoeuvres=TURN)

@@ -61,7 +61,7 @@ class TrackError:
     segments: int
     before: dict
     after: dict
-    diverged_before: tuple = ()     # segment start times (s) of segments that diverged
+    diverged_before: tuple = ()     # ((segment start, time of divergence) s, ...) of segments that diverged
     diverged_after: tuple = ()
 
 
@@ -102,11 +102,12 @@ class RefineResult:
             div = ""
             if te.diverged_before or te.diverged_after:
                 def when(ts):
-                    return ", ".join(f"{x:.4g}" for x in ts[:3]) + (" ..." if len(ts) > 3 else "")
-                div = (f"  diverged segments {len(te.diverged_before)} -> {len(te.diverged_after)} of "
-                       f"{te.segments}" + (f" (starting at t = {when(te.diverged_before)} s" if te.diverged_before
-                                          else " (") + (f"; after: {when(te.diverged_after)} s)" if
-                                                        te.diverged_after else ")"))
+                    return ", ".join(f"{a:.4g} s (diverged at {b:.4g} s)" for a, b in ts[:3]) + (
+                        " ..." if len(ts) > 3 else "")
+                div = (f"  diverged segments {len(te.diverged_before)} -> {len(te.diverged_after)} of {te.segments}"
+                       + (f"; before: segments starting at {when(te.diverged_before)}" if te.diverged_before else "")
+                       + (f"; after: {when(te.diverged_after)}" if te.diverged_after else "")
+                       + "; RMS over the samples before divergence")
             lines.append(f"  {te.track:<32} {cells}{div}")
         fac = [c for c in self.changes if c[0] in FACTORS]
         if fac:
@@ -344,7 +345,8 @@ def _jacobian(prob: _Problem, p, pool, eps=1e-4):
 
 
 def _track_errors(prob: _Problem, res, fail) -> list:
-    """Physical RMS per track and signal, and the diverged segments' start times."""
+    """Physical RMS per track and signal over the samples before any divergence (the penalty rows
+    would only measure the penalty), and (start, divergence time) of each diverged segment."""
     out = []
     unit = (math.degrees(1.0), math.degrees(1.0), 1.0, 1.0)
     t = prob.arrays[0]
@@ -353,9 +355,10 @@ def _track_errors(prob: _Problem, res, fail) -> list:
         if segs.size == 0:
             continue
         rows = np.concatenate([np.arange(prob.seg_a[s] + 1, prob.seg_b[s] + 1) for s in segs])
-        rms = {sig: float(np.sqrt(np.mean(res[rows, j] ** 2)) * prob.scales[j] * unit[j])
+        rows = rows[res[rows, 0] != PENALTY]
+        rms = {sig: float(np.sqrt(np.mean(res[rows, j] ** 2)) * prob.scales[j] * unit[j]) if rows.size else math.nan
                for j, (sig, _) in enumerate(SIGNALS)}
-        div = tuple(float(t[prob.seg_a[s]]) for s in segs if math.isfinite(fail[s]))
+        div = tuple((float(t[prob.seg_a[s]]), float(fail[s])) for s in segs if math.isfinite(fail[s]))
         out.append((name, int(segs.size), rms, div))
     return out
 
@@ -400,7 +403,8 @@ def _standard_runs(fit_result, ship, tracks) -> dict:
     """label -> (diverged, note, figures, fraction outside the envelope) of the 35 deg turns and
     10/10, 20/20 zig-zags both sides with the set, at the condition of the first track whose condition
     can be measured (speed, rps) and at the ship file's (its approach speed, rps trimmed): the two a
-    user predicts at."""
+    user predicts at.  Empty when neither exists (no measurable condition and no hull model to trim
+    rps with)."""
     import warnings
 
     from ..condition import measured_condition
@@ -416,7 +420,8 @@ def _standard_runs(fit_result, ship, tracks) -> dict:
             continue
         conditions.append((c.speed, c.rps, f"at {c.speed:.4g} m/s, {c.rps:.4g} rps (measured)"))
         break
-    conditions.append((None, None, "at the ship file's approach speed"))
+    if ship.hull is not None:       # without a hull model the file's rps cannot be trimmed
+        conditions.append((None, None, "at the ship file's approach speed"))
     mans = [(f"35 deg turn to {s}", TurningCircle(35.0, s)) for s in ("starboard", "port")]
     mans += [(f"zig-zag {a}/{a} first to {s}", ZigZag(float(a), float(a), s)) for a in (10, 20)
              for s in ("starboard", "port")]
@@ -536,6 +541,9 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
     status, reason = "accepted", ""
     if sol.status < 0:
         status, reason = "not converged", f"the solver failed: {sol.message}"
+    elif sol.status == 0:           # MINPACK stopped at max_nfev: the result is not a minimum
+        status, reason = "not converged", (f"the solver stopped at the evaluation limit ({settings.max_iter}, "
+                                           "--refine-iterations) before converging; raise it to refine further")
     elif not cost1 < cost0:
         status, reason = "no improvement", f"the objective did not decrease ({cost0:.4g} -> {cost1:.4g})"
     elif settings.check:
@@ -544,9 +552,16 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
         runs = _standard_runs(refined, ship, tracks)
         checks = [(k, v[0], v[1]) for k, v in runs.items()]
         bad = [c for c in checks if c[1]]
+        if not runs:
+            warn("the refined set's standard manoeuvres were not checked: no track has a measurable condition "
+                 "(approach speed, rps) and the ship file has no hull model to trim rps with")
         if bad:
             status, reason = "rejected", "standard manoeuvre(s) diverge with the refined set: " + "; ".join(
                 f"{c[0]}{' (' + c[2] + ')' if c[2] else ''}" for c in bad)
+            bad_keys = {c[0] for c in bad}
+            svd_bad = [k for k, v in _standard_runs(result, ship, tracks).items() if v[0] and k in bad_keys]
+            if svd_bad:           # the fallback is no safer there: say so rather than imply it is
+                reason += f"; the SVD set diverges on {len(svd_bad)} of them too ({'; '.join(svd_bad)})"
         else:
             shifts = _shifts(_standard_runs(result, ship, tracks), runs)
     accepted = status == "accepted"
