@@ -54,8 +54,10 @@ def advice_html(adv, top: int = TOP) -> str:
         words.append(f"<li><b>{html.escape(str(r['trial']))}</b>: {html.escape(str(r['resolves']))}</li>")
     before = ", ".join(f"{eq} {mn:.2e}" for eq, (mn, _) in adv.before.items())
     if tgt:
-        before += (f". Target: {adv.target['label']} = {adv.target['value']:.4g}, linearised sd now "
-                   f"{adv.target['sd']:.3g}")
+        out = adv.target.get("outside_envelope", 0.0)
+        before += (f". Target: {adv.target['label']} = {adv.target['value']:.4g}"
+                   + (f" ({100 * out:.0f} % of it outside the fitted envelope: an extrapolation)" if out > 0 else "")
+                   + f", linearised sd now {adv.target['sd']:.3g}")
     return ("<div class='sid-note'>" + html.escape(f"Ranked by {adv.by}: {adv.criterion}. Current smallest scaled "
                                                    f"singular values: {before}.") + "</div>"
             + "<table class='sid-t sid-advice'><thead>" + head + "</thead><tbody>" + "".join(rows)

@@ -293,7 +293,8 @@ class Advice:
     set_name: str = ""
     ship: str = ""
     tracks: tuple = ()
-    target: dict | None = None   # {'label', 'value', 'sd'}: the target figure, its prediction and sd now
+    target: dict | None = None   # {'label', 'value', 'sd', 'outside_envelope'}: the target figure, its
+    #                              prediction and sd now, the share (0..1) of that prediction outside the envelope
 
     @property
     def criterion(self) -> str:
@@ -321,7 +322,10 @@ class Advice:
             lines.append(f"  {d.label}: {d.combination} (s {d.singular_value:.2e}"
                          + (", unresolved: below the fit's threshold)" if d.unresolved else ")"))
         if self.target is not None:
-            lines.append(f"target: {self.target['label']} = {self.target['value']:.4g} predicted now, linearised "
+            out = self.target.get("outside_envelope", 0.0)
+            ext = (f" ({100 * out:.0f} % of that prediction outside the fitted envelope: an extrapolation, which "
+                   "the linearised sd does not cover)" if out > 0 else "")
+            lines.append(f"target: {self.target['label']} = {self.target['value']:.4g} predicted now{ext}, linearised "
                          f"standard deviation {self.target['sd']:.3g} (from the fit's residuals; a trial's "
                          "target_ratio is that sd with the trial added, over the current one)")
         rows = self.table if top is None else self.table.head(top)
@@ -421,7 +425,10 @@ def _target_label(man) -> str:
     return _label(man)
 
 
-def _target_value(fit, ship, man, fig, dt) -> float:
+def _target_point(fit, ship, man, fig, dt) -> tuple[float, float]:
+    """(predicted target figure, share 0..1 of that prediction outside the fitted envelope); NaN
+    figure when it diverges."""
+    from .envelope import outside_fraction
     from .sim import predict
     from .uncertainty import _figures
 
@@ -429,8 +436,12 @@ def _target_value(fit, ship, man, fig, dt) -> float:
         warnings.simplefilter("ignore")
         run = predict(fit, ship, man, dt=dt)
     if run.diverged:
-        return math.nan
-    return float(_figures(run.track, ship.L).get(fig, math.nan))
+        return math.nan, math.nan
+    return float(_figures(run.track, ship.L).get(fig, math.nan)), outside_fraction(run.track)
+
+
+def _target_value(fit, ship, man, fig, dt) -> float:
+    return _target_point(fit, ship, man, fig, dt)[0]
 
 
 def _target_gradient(fit, ship, man, fig, dt, eqs) -> dict:
@@ -545,7 +556,7 @@ def advise(fit, tracks, ship=None, candidates: Sequence[Candidate] | None = None
     target_info = None
     if tgt is not None:
         t_man, t_fig, t_label = tgt
-        t_point = _target_value(fit, ship, t_man, t_fig, step)
+        t_point, t_outside = _target_point(fit, ship, t_man, t_fig, step)
         if not math.isfinite(t_point):
             raise InputError(f"advise: the current fit's prediction of the target ({t_label}) diverges or has no such "
                              "figure: no linearised variance to reduce")
@@ -555,7 +566,7 @@ def advise(fit, tracks, ship=None, candidates: Sequence[Candidate] | None = None
         if not math.isfinite(sd0):
             raise InputError(f"advise: a perturbed prediction of the target ({t_label}) diverges: its sensitivity to "
                              "the coefficients is not defined")
-        target_info = {"label": t_label, "value": t_point, "sd": sd0}
+        target_info = {"label": t_label, "value": t_point, "sd": sd0, "outside_envelope": t_outside}
     rows = []
     for c in cands:
         row = {"trial": c.label, "diverged": False, "reason": ""}

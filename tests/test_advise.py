@@ -104,6 +104,9 @@ def test_targeted_advice_picks_the_trial_that_predicts_the_target_best(ship_spec
     base = _quiet(shipid.fit, zz, ship, "lar35")
     adv = _quiet(advise, base, zz, ship, target="turning:35:starboard")
     assert adv.by == "target" and adv.target["sd"] > 0 and "c-optimality" in adv.criterion
+    # the turn is an extrapolation from two zig-zags (their drift and yaw rate stay far below it),
+    # and the advice says so next to the sd that cannot cover it
+    assert adv.target["outside_envelope"] > 0.5 and "outside the fitted envelope" in adv.words()
     rated = adv.table[~adv.table["diverged"]]
     assert list(rated["target_ratio"]) == sorted(rated["target_ratio"])
     assert rated["target_ratio"].iloc[0] < 1.0
@@ -220,6 +223,7 @@ def test_cli_advise(cli, tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["by"] == "target" and out["target"]["label"] == "tactical_diameter_L of turning 35 port"
+    assert 0.0 <= out["target"]["outside_envelope"] <= 1.0
     ratios = [t["target_ratio"] for t in out["trials"] if not t["diverged"]]
     assert ratios == sorted(ratios) and 0 < ratios[0] < 1
     r = cli("advise", track, "--coefficients", coeffs, "--target", "circle:35")
