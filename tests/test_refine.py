@@ -195,6 +195,20 @@ def test_unstable_set_is_reported_and_rejected_not_crashed(kvlcc2_case, monkeypa
     assert "refine" not in prov and prov["refine_attempt"]["status"] == "rejected"
 
 
+def test_a_set_that_diverges_in_every_segment_is_named_so(kvlcc2_case):
+    """Surge resistance of the wrong sign and 1e4 times too large: every segment diverges on its first
+    step, the objective is flat, and the reason says that the SVD set itself is the problem."""
+    from dataclasses import replace
+
+    ship, tracks, svd, _ = kvlcc2_case
+    coeffs = dict(svd.coefficients)
+    coeffs["Xuu"] *= -1e4
+    with pytest.warns(ShipidWarning, match=r"every one of the \d+ segments diverges with the SVD set"):
+        out = shipid.refine(replace(svd, coefficients=tuple(coeffs.items())), tracks, ship=ship)
+    assert out.status == "no improvement"
+    assert all(len(te.diverged_before) == te.segments for te in out.tracks)
+
+
 def test_evaluation_limit_is_not_convergence(kvlcc2_case):
     """MINPACK stopping at its evaluation limit has not found a minimum: the SVD set comes back
     with a warning that says so and how to go further (the issue: a refinement that does not
@@ -219,11 +233,45 @@ def test_ship_without_hull_model_is_checked_at_the_measured_condition(kvlcc2_cas
     assert not any(diverged for _, diverged, _ in out.checks)
 
 
-def test_settings_are_checked():
-    with pytest.raises(InputError, match="weight"):
-        shipid.RefineSettings(weight=-1.0).validated()
-    with pytest.raises(InputError, match="unknown factor"):
-        shipid.RefineSettings(factors=("rudder",)).validated()
+@pytest.mark.parametrize("kw, msg", [
+    ({"weight": -1.0}, "weight must be a number >= 0"), ({"weight": "0.01"}, "weight must be a number"),
+    ({"weight": True}, "weight must be a number"), ({"segment": "10"}, "segment must be a number"),
+    ({"factors": ("rudder",)}, "unknown factor"), ({"factors": "rudder_force"}, "factors must be a tuple"),
+    ({"factors": None}, "factors must be a tuple"), ({"factors": ("wake", "wake")}, "wake given twice"),
+    ({"terms": "Yv"}, "terms must be a tuple"), ({"max_iter": 5.0}, "whole number 1..10000"),
+    ({"max_iter": 0}, "whole number 1..10000"), ({"threads": -1}, "threads must be a whole number >= 1"),
+    ({"threads": 1.5}, "threads must be"), ({"check": "no"}, "check must be True or False")])
+def test_settings_are_checked(kw, msg):
+    with pytest.raises(InputError, match=msg):
+        shipid.RefineSettings(**kw).validated()
+
+
+def test_a_set_that_cannot_be_simulated_is_not_refined(kvlcc2_case):
+    """Added masses that make the mass matrix non-positive: no start to refine from.  Said at once
+    (before any solver work), and the SVD set comes back, so `fit --refine` still writes it."""
+    from dataclasses import replace
+
+    ship, tracks, svd, _ = kvlcc2_case
+    coeffs = dict(svd.coefficients)
+    coeffs["Yvdot"] = 2.0 * ship.mass.m                  # m - Yvdot < 0
+    bad = replace(svd, coefficients=tuple(coeffs.items()))
+    steps = []
+    with pytest.warns(ShipidWarning, match="refinement skipped: the SVD set cannot be simulated"):
+        out = shipid.refine(bad, tracks, ship=ship, progress=lambda f, t: steps.append(t))
+    assert out.status == "skipped" and out.evaluations == 0 and out.fit.coefficients == bad.coefficients
+    assert steps == ["refinement skipped"]
+
+
+def test_cli_refine_options_are_checked_before_any_work(tmp_path):
+    track = str(shipid.sample_tracks_dir() / "zigzag_10_10_starboard.csv")
+    for opt, msg in ((["--refine-iterations", "2.5"], "--refine-iterations: expected a whole number"),
+                     (["--refine-signals", "psi=1,psi=2"], "psi given twice"),
+                     (["--refine-terms", ","], "an empty name"),
+                     (["--refine-factors", "wake,wake"], "wake given twice")):
+        proc = subprocess.run([sys.executable, "-m", "shipid", "fit", track, "--refine", *opt, "--out",
+                               str(tmp_path / "c.json")], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2 and msg in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+        assert not (tmp_path / "c.json").exists()
 
 
 def test_cli_fit_refine(tmp_path):

@@ -70,7 +70,7 @@ class RefineResult:
     """What the refinement did: `fit` is the refined set if accepted, else the SVD set."""
     fit: object                     # FitResult
     accepted: bool
-    status: str                     # 'accepted' | 'rejected' | 'no improvement' | 'not converged'
+    status: str                     # 'accepted' | 'rejected' | 'no improvement' | 'not converged' | 'skipped'
     reason: str
     tracks: tuple                   # TrackError
     cost_before: float
@@ -285,6 +285,11 @@ def _problem(result, tracks, ship, data, settings: RefineSettings) -> _Problem:
     t = data[C.T].to_numpy(float)
     trk = data[TRACK_COL].to_numpy()
     seg_s = settings.segment if settings.segment is not None else 7.0 * L / U0
+    dt_max = max((float(np.median(np.diff(t[trk == k]))) for k in np.unique(trk) if np.sum(trk == k) > 1),
+                 default=0.0)
+    if seg_s < 2.0 * dt_max:
+        warn(f"refine segment {seg_s:.4g} s is shorter than two samples of the data (step up to {dt_max:.4g} s): "
+             "segments of two samples are used")
     seg_a, seg_b, seg_k, starts = _segments(t, trk, seg_s)
     if seg_a.size == 0:
         raise InputError("refinement: the tracks are too short for one segment")
@@ -490,6 +495,17 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
         data.attrs.update(attrs)
     prob = _problem(result, tracks, ship, data, settings)
     p0 = np.zeros(len(prob.names))
+    try:
+        prob.model(p0)[0].kernel_model()
+    except InputError as e:            # e.g. a mass matrix that is not positive: no start to refine from
+        reason = f"the SVD set cannot be simulated ({e}), so there is nothing to refine from"
+        warn(f"refinement skipped: {reason}; the SVD set is kept")
+        info = {"status": "skipped", "reason": reason}
+        out_fit = replace(result, provenance=tuple(result.provenance) + (("refine_attempt", info),))
+        if progress is not None:
+            progress(1.0, "refinement skipped")
+        return RefineResult(out_fit, False, "skipped", reason, (), math.nan, math.nan, 0,
+                            time.perf_counter() - t0, ())
     res0, fail0 = prob.simulate(p0)
     f0 = prob.vector(p0, res0)
     cost0 = float(f0 @ f0)
@@ -546,6 +562,9 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
                                            "--refine-iterations) before converging; raise it to refine further")
     elif not cost1 < cost0:
         status, reason = "no improvement", f"the objective did not decrease ({cost0:.4g} -> {cost1:.4g})"
+        if fail0.size and np.isfinite(fail0).all():
+            reason += (f" -- every one of the {fail0.size} segments diverges with the SVD set, where the "
+                       "objective is flat: the SVD set itself does not reproduce these tracks")
     elif settings.check:
         if progress is not None:
             progress(0.99, "refining: checking the standard manoeuvres")
