@@ -60,8 +60,19 @@ class TrackValidation:
     def to_dict(self) -> dict:
         return {"track": self.track, "manoeuvre": self.kind, "condition": self.condition, "measured": self.measured,
                 **{r.label: {"figures": r.figures, "rms": r.rms, "diverged": r.diverged, "reason": r.reason,
-                             "envelope_exits": r.track.meta.get("envelope_exits", []) if r.track is not None else []}
+                             "envelope_exits": r.track.meta.get("envelope_exits", []) if r.track is not None else [],
+                             "outside_envelope": _outside(r)}
                    for r in self.runs}, "notes": list(self.notes)}
+
+
+def _outside(run) -> float | None:
+    """Share (0..1) of a run's time outside the fitted envelope; None without a track or a recorded
+    envelope (a coefficient file from before envelopes were recorded)."""
+    from .envelope import outside_fraction
+
+    if run.track is None or "envelope_exits" not in dict(run.track.meta.extra):
+        return None
+    return outside_fraction(run.track)
 
 
 def _figure_rows(kind: str, meas: dict, runs) -> list:
@@ -121,6 +132,10 @@ class Validation:
             for key, unit in RMS_KEYS:
                 cells = [f"{'-' if r.diverged else format(r.rms.get(key, float('nan')), '.4g'):>18}" for r in tv.runs]
                 lines.append(f"  {'RMS ' + key.rsplit('_', 1)[0] + ' (' + unit + ')':<22} {'':>10} " + " ".join(cells))
+            shares = [_outside(r) for r in tv.runs]
+            if any(x is not None for x in shares):   # where the run extrapolates beyond the fitted data
+                cells = [f"{'-' if x is None else format(100 * x, '.0f'):>18}" for x in shares]
+                lines.append(f"  {'outside envelope (%)':<22} {'':>10} " + " ".join(cells))
             for r in tv.runs:
                 if r.diverged:
                     lines.append(f"  {r.label} {r.reason}")

@@ -156,3 +156,19 @@ def test_envelope_guard_reports_where_a_prediction_extrapolates(ship):
     assert exits and "drift_deg" in [q for e in exits for q in e["quantities"]]
     zz = shipid.predict(res, shipid.ZigZag(10))
     assert zz.track.meta.get("envelope_exits") == []  # checked and found inside, not absent
+    # validation against measurements says the same, per run: the share of each run outside the
+    # fitted envelope, in the printed table (CLI, HTML report, dashboard) and in the JSON
+    from shipid.engine.envelope import outside_fraction
+
+    measured = [shipid.simulate(ship, shipid.TurningCircle(35), dt=1.0, name="tc35").track,
+                shipid.simulate(ship, shipid.ZigZag(10), dt=1.0, name="zz10").track]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        val = shipid.validate(res, measured, ship=ship)
+    rows = [ln for ln in val.table().splitlines() if ln.strip().startswith("outside envelope (%)")]
+    assert len(rows) == 2
+    turn_pct = [float(x) for x in rows[0].split()[-2:]]
+    assert all(p > 50 for p in turn_pct) and [float(x) for x in rows[1].split()[-2:]] == [0.0, 0.0]
+    doc = val.to_dict()["tracks"][0]
+    assert doc["prediction"]["outside_envelope"] == outside_fraction(val.tracks[0].run("prediction").track)
+    assert round(100 * doc["prediction"]["outside_envelope"]) == turn_pct[0]
