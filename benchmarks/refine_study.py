@@ -62,7 +62,11 @@ from shipid.engine.noise import NoiseModel  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "kvlcc2_simman2008"
 MARIN_APPROACH = (1.19, 10.33)      # m/s, rps at model scale: the mean of the four MARIN runs
-VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
+VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor, segment 7 L/U)": {},
+            "refined, segments 3.5 + 7 L/U": {"segment_L": (3.5, 7.0)},
+            "refined, segments 2 + 7 L/U": {"segment_L": (2.0, 7.0)},
+            "refined, segments 5 + 7 L/U": {"segment_L": (5.0, 7.0)},
+            "refined, segments 3.5 + 7 + 14 L/U": {"segment_L": (3.5, 7.0, 14.0)},
             "refined, no factor": {"factors": ()}, "refined, mu 1e-3": {"weight": 1e-3},
             "refined, mu 1e-3, no factor": {"weight": 1e-3, "factors": ()},
             "refined, + flow straightening": {"factors": ("rudder_force", "flow_straightening")},
@@ -74,14 +78,14 @@ VARIANTS = {"svd": None, "refined (defaults: mu 1e-2, rudder factor)": {},
             "refined, psi weight 4": {"signals": (("psi", 4.0), ("r", 1.0), ("v", 1.0), ("u", 1.0))},
             "refined, v and u weight 0.25": {"signals": (("psi", 1.0), ("r", 1.0), ("v", 0.25), ("u", 0.25))},
             "refined, mu 3e-2": {"weight": 3e-2}, "refined, mu 1e-1": {"weight": 1e-1}}
-DEFAULT_VARIANT = "refined (defaults: mu 1e-2, rudder factor)"
+DEFAULT_VARIANT = "refined (defaults: mu 1e-2, rudder factor, segment 7 L/U)"
 
 
 def _settings(spec, ship=None):
     spec = dict(spec)
-    if "segment_L" in spec:       # segment in ship lengths at the approach speed of the ship file
+    if "segment_L" in spec:       # segment(s) in ship lengths at the data's median speed, as the default
         k = spec.pop("segment_L")
-        spec["segment"] = k * ship.L / ship.approach_speed
+        spec["lengths"] = k if isinstance(k, tuple) else (k,)
     return shipid.RefineSettings(**spec)
 
 

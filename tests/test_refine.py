@@ -267,7 +267,9 @@ def test_cli_refine_options_are_checked_before_any_work(tmp_path):
     for opt, msg in ((["--refine-iterations", "2.5"], "--refine-iterations: expected a whole number"),
                      (["--refine-signals", "psi=1,psi=2"], "psi given twice"),
                      (["--refine-terms", ","], "an empty name"),
-                     (["--refine-factors", "wake,wake"], "wake given twice")):
+                     (["--refine-factors", "wake,wake"], "wake given twice"),
+                     (["--refine-segment", "300,0"], "must be > 0"),
+                     (["--refine-segment", "300,300"], "300 given twice")):
         proc = subprocess.run([sys.executable, "-m", "shipid", "fit", track, "--refine", *opt, "--out",
                                str(tmp_path / "c.json")], capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2 and msg in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
@@ -278,16 +280,16 @@ def test_cli_fit_refine(tmp_path):
     out = tmp_path / "c.json"
     tracks = [str(p) for p in sorted(shipid.sample_tracks_dir().glob("zigzag_10*.csv"))]
     cmd = [sys.executable, "-m", "shipid", "fit", *tracks, "--set", "linear", "--h", "1", "--refine",
-           "--refine-iterations", "6", "--refine-factors", "rudder_force", "--out", str(out)]
+           "--refine-iterations", "6", "--refine-factors", "rudder_force", "--refine-segment", "100,200",
+           "--out", str(out)]
     with warnings.catch_warnings():
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "multiple-shooting RMS per track" in proc.stdout
     doc = json.loads(out.read_text())
     ref = doc["provenance"].get("refine") or doc["provenance"]["refine_attempt"]
-    assert ref["status"] in ("accepted", "no improvement", "rejected")
-    if ref["status"] == "accepted":
-        assert "rudder_force" in doc["factors"]
+    assert ref["status"] == "accepted" and "rudder_force" in doc["factors"]   # converges in 6 evaluations
+    assert ref["segment_s"] == [100.0, 200.0]
     bad = subprocess.run(cmd[:-2] + ["--refine-weight", "-1", "--out", str(tmp_path / "d.json")],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "shipid: error:" in bad.stderr and "Traceback" not in bad.stderr
@@ -322,6 +324,51 @@ def test_sensitivity_jacobian_matches_central_differences():
         col = (prob.vector(q1, prob.simulate(q1)[0]) - prob.vector(q2, prob.simulate(q2)[0])) / 2e-5
         err = np.abs(J[:, j] - col).max() / np.abs(col).max()
         assert err < 1e-4, f"{prob.names[j]}: relative error {err:.2e}"
+
+
+def test_several_segment_lengths_make_one_objective():
+    """With segment lengths a and b every track is cut both ways, in one objective: with as many
+    residual rows per length, its value is the mean of the objectives of a alone and of b alone (the
+    regularisation is 0 at the SVD start), and its sensitivities stay those of the shooting.  The
+    default is `lengths` (7) ship lengths at the data's median speed."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    from shipid.engine.refine.core import _jacobian, _problem
+    from shipid.engine.regression.data import regression_data
+
+    ship = shipid.load_ship("kvlcc2")
+    tracks = [t for t in shipid.read_tracks(shipid.sample_tracks_dir()) if t.name.startswith("zigzag_10")]
+    res = shipid.fit(tracks, ship, "lar35", h=1.0)
+    data = regression_data(tracks, ship, res.settings)
+
+    def objective(segment, p=None):
+        prob = _problem(res, tracks, ship, data, shipid.RefineSettings(segment=segment))
+        q = np.zeros(len(prob.names)) if p is None else p
+        f = prob.vector(q, prob.simulate(q)[0])
+        return float(f @ f), prob
+
+    ja, pa = objective(150.0)
+    jb, pb = objective(400.0)
+    jab, pab = objective((150.0, 400.0))
+    assert jab == pytest.approx(0.5 * (ja + jb), rel=1e-12)
+    assert pab.seg_a.size == pa.seg_a.size + pb.seg_a.size
+    U = float(np.median(np.hypot(data["u_mps"], data["v_mps"])))
+    _, pdef = objective(None)
+    assert shipid.RefineSettings().lengths == (7.0,)
+    assert pdef.seg_a.size == objective(7.0 * ship.L / U)[1].seg_a.size
+    p2 = _problem(res, tracks, ship, data, shipid.RefineSettings(lengths=(3.5, 7.0)))
+    assert p2.seg_a.size == sum(objective(k * ship.L / U)[1].seg_a.size for k in (3.5, 7.0))
+    p = np.random.default_rng(2).normal(0.0, 0.05, len(pab.names))
+    with ThreadPoolExecutor(2) as pool:
+        f0, J = _jacobian(pab, p, pool)
+    j = 0                                   # one column against central differences of the objective
+    q1, q2 = p.copy(), p.copy()
+    q1[j] += 1e-5
+    q2[j] -= 1e-5
+    col = (pab.vector(q1, pab.simulate(q1)[0]) - pab.vector(q2, pab.simulate(q2)[0])) / 2e-5
+    assert np.abs(J[:, j] - col).max() < 1e-4 * np.abs(col).max()
 
 
 def test_refined_mmg_set_still_writes_a_ship_file(tmp_path):

@@ -2,13 +2,14 @@
 from differentiated kinematics), minimise the error of the *simulated* motion against the measured
 tracks, replaying the measured rudder and rps (docs/identification.md#output-error-refinement).
 
-Multiple shooting: every track is cut into segments of ``segment`` seconds (default 7 L/U, the
-time to sail seven ship lengths); each segment is simulated from the measured state (psi, u, v, r)
-at its start with the measured rudder angle and rps, so an error early in a track does not carry
-into the rest of it and a model that would drift away on a whole-track replay can still be
-corrected.  The objective is
+Multiple shooting: every track is cut into segments of ``segment`` seconds (default ``lengths`` = 7
+L/U, the time to sail seven ship lengths at the data's median speed; several lengths cut every track
+once per length, all segments in one objective); each segment is simulated from the measured state (psi, u, v, r) at its start with the measured rudder angle and
+rps, so an error early in a track does not carry into the rest of it and a model that would drift
+away on a whole-track replay can still be corrected.  The objective is
 
-    J(p) = mean over samples and (psi, r, v, u) of (simulated - measured)^2 / scale^2  +  mu * mean(p^2)
+    J(p) = mean over the samples of every segment set and (psi, r, v, u) of
+           (simulated - measured)^2 / scale^2  +  mu * mean(p^2)
 
 with scale = the spread of each signal over the data (standard deviation, with floors: 0.5 deg,
 1 % of the approach speed, 1 % of U/L), p_j = (c_j - c_j,SVD) / s_j the change of coefficient j
@@ -234,6 +235,15 @@ def _segments(t, track, seg_s):
     return np.array(a_list, np.int64), np.array(b_list, np.int64), np.array(k_list, np.int64), np.array(starts)
 
 
+def segment_lengths(settings, L: float, U: float) -> tuple:
+    """The multiple-shooting segment lengths (s): the settings' `segment` (one or several), else its
+    `lengths` (ship lengths, default 7) sailed at speed U (m/s)."""
+    seg = settings.segment
+    if seg is None:
+        return tuple(k * L / U for k in settings.lengths)
+    return tuple(float(x) for x in seg) if isinstance(seg, (tuple, list)) else (float(seg),)
+
+
 def _spread(x, floor):
     return max(float(np.std(x)), floor)
 
@@ -284,13 +294,20 @@ def _problem(result, tracks, ship, data, settings: RefineSettings) -> _Problem:
         raise InputError("refinement: the set has no velocity coefficient or factor to refine")
     t = data[C.T].to_numpy(float)
     trk = data[TRACK_COL].to_numpy()
-    seg_s = settings.segment if settings.segment is not None else 7.0 * L / U0
+    lengths = segment_lengths(settings, L, U0)
     dt_max = max((float(np.median(np.diff(t[trk == k]))) for k in np.unique(trk) if np.sum(trk == k) > 1),
                  default=0.0)
-    if seg_s < 2.0 * dt_max:
-        warn(f"refine segment {seg_s:.4g} s is shorter than two samples of the data (step up to {dt_max:.4g} s): "
-             "segments of two samples are used")
-    seg_a, seg_b, seg_k, starts = _segments(t, trk, seg_s)
+    if min(lengths) < 2.0 * dt_max:
+        warn(f"refine segment {min(lengths):.4g} s is shorter than two samples of the data (step up to "
+             f"{dt_max:.4g} s): segments of two samples are used")
+    # one copy of the samples per segment length: each copy is cut with its own length, and the
+    # shooting (which writes the residual of a sample once per copy) needs no other change
+    N = t.size
+    cut = [_segments(t, trk, seg_s) for seg_s in lengths]
+    seg_a = np.concatenate([c[0] + i * N for i, c in enumerate(cut)])
+    seg_b = np.concatenate([c[1] + i * N for i, c in enumerate(cut)])
+    seg_k = np.concatenate([c[2] for c in cut])
+    starts = cut[0][3]
     if seg_a.size == 0:
         raise InputError("refinement: the tracks are too short for one segment")
     psi = data[C.PSI].to_numpy(float)
@@ -301,7 +318,7 @@ def _problem(result, tracks, ship, data, settings: RefineSettings) -> _Problem:
     spreads = np.array([_spread(rel_psi, math.radians(0.5)), _spread(r_, 0.01 * U0 / L),
                         _spread(v_, 0.01 * U0), _spread(u_, 0.01 * U0)])
     weights = np.array([dict(settings.signals)[n] for n, _ in SIGNALS])
-    arrays = tuple(np.ascontiguousarray(a, float) for a in
+    arrays = tuple(np.ascontiguousarray(np.tile(a, len(lengths)), float) for a in
                    (t, psi, u_, v_, r_, data[C.DELTA].to_numpy(float), data[C.N_PROP].to_numpy(float)))
     names_t = tuple(data.attrs.get("tracks") or (tr.name for tr in tracks))
     velocity = [n for n, _ in result.coefficients if parse_term(n).acceleration is None]
@@ -543,7 +560,7 @@ def refine(result, tracks: Sequence, ship, settings: RefineSettings = RefineSett
     all_names = tuple(result.names) + added
     eqs = tuple(_with_values(e, new_coeffs, added) for e in result.equations)
     primed = tuple((n, new_coeffs[n] * nondimensional_factor(parse_term(n), rho, L, d, U)) for n in all_names)
-    info = {"segment_s": float(prob.seg_b.size and (prob.arrays[0][prob.seg_b[0]] - prob.arrays[0][prob.seg_a[0]])),
+    info = {"segment_s": segment_lengths(settings, ship.L, prob.U_ref),
             "segments": int(prob.seg_a.size), "weight": settings.weight, "factors_refined": tuple(settings.factors),
             "objective_before": cost0, "objective_after": cost1, "evaluations": n_eval[0],
             "solver": str(sol.message)[:200], "added_terms": added,

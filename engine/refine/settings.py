@@ -36,6 +36,19 @@ def _parse_terms(text: str) -> dict:
     return {"terms": () if text.strip().lower() == "none" else _names(text, "--refine-terms")}
 
 
+def _parse_segments(text: str):
+    parts = _names(text, "--refine-segment")
+    vals = tuple(parse_number(p, "--refine-segment (s)", positive=True) for p in parts)
+    if len(set(vals)) < len(vals):
+        raise InputError(f"--refine-segment '{text}': a length given twice")
+    return vals[0] if len(vals) == 1 else vals
+
+
+def _parse_lengths(text: str) -> tuple:
+    parts = _names(text, "--refine-lengths")
+    return tuple(parse_number(p, "--refine-lengths (ship lengths)", positive=True) for p in parts)
+
+
 def _parse_iterations(text: str) -> dict:
     n = parse_int(text, "--refine-iterations")
     if not 1 <= n <= 10000:
@@ -63,10 +76,17 @@ def _parse_signals(text: str) -> tuple:
 @dataclass(frozen=True)
 class RefineSettings:
     """Settings of the output-error refinement (module docstring)."""
-    segment: float | None = option(
-        None, cli="--refine-segment", metavar="S",
-        parse=lambda s: {"segment": parse_number(s, "--refine-segment (s)", positive=True)},
-        help="multiple-shooting segment length in s (default 7 L/U: seven ship lengths at the approach speed)")
+    segment: float | tuple | None = option(
+        None, cli="--refine-segment", metavar="S[,S...]",
+        parse=lambda s: {"segment": _parse_segments(s)},
+        help="multiple-shooting segment length(s) in s; several: every track is cut with each, all in one "
+             "objective (default: --refine-lengths)")
+    lengths: tuple = option(
+        (7.0,), cli="--refine-lengths", metavar="K[,K...]",
+        parse=lambda s: {"lengths": _parse_lengths(s)},
+        help="multiple-shooting segment length(s) in ship lengths sailed at the data's median speed, used "
+             "unless --refine-segment gives seconds; several (e.g. 3.5,7): every track is cut with each, "
+             "all in one objective (default 7; chosen by HSVA leave-one-out)")
     weight: float = option(
         1e-2, cli="--refine-weight", metavar="MU",
         parse=lambda s: {"weight": parse_number(s, "--refine-weight", nonneg=True)},
@@ -118,10 +138,17 @@ class RefineSettings:
             if twice:
                 raise InputError(f"refine {what}: {', '.join(twice)} given twice")
 
-        if self.segment is not None and not (number(self.segment) and self.segment > 0):
-            raise InputError(f"refine segment must be a number > 0 s, got {self.segment!r}")
+        if self.segment is not None:
+            seg = self.segment if isinstance(self.segment, (tuple, list)) else (self.segment,)
+            if not seg or not all(number(x) and x > 0 for x in seg) or len(set(seg)) < len(seg):
+                raise InputError(f"refine segment must be a number > 0 s or a tuple of different ones, "
+                                 f"got {self.segment!r}")
         if not (number(self.weight) and self.weight >= 0):
             raise InputError(f"refine weight must be a number >= 0, got {self.weight!r}")
+        if not (isinstance(self.lengths, (tuple, list)) and self.lengths
+                and all(number(x) and x > 0 for x in self.lengths) and len(set(self.lengths)) == len(self.lengths)):
+            raise InputError(f"refine lengths must be a tuple of different numbers > 0 (ship lengths), "
+                             f"got {self.lengths!r}")
         names(self.factors, "factors")
         check_factors({n: 1.0 for n in self.factors}, "refine factors")
         if self.terms is not None:
