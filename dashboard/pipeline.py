@@ -18,10 +18,10 @@ import pandas as pd
 
 from shipid.engine import columns as C
 from shipid.engine.errors import InputError
+from shipid.engine.factors import apply_factors
 from shipid.engine.kinematics import track_kinematics
 from shipid.engine.metrics import track_metrics
 from shipid.engine.regression import FitSettings, default_h, fit, regression_data
-from shipid.engine.factors import apply_factors
 from shipid.engine.regression.data import KN, KX, KY, known_forces, known_source
 from shipid.engine.regression.decompose import decompose
 from shipid.engine.regression.terms import TermSet, parse_term, preset

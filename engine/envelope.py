@@ -112,7 +112,8 @@ def summary(exits: list[Excursion], track) -> str:
         way = "up to" if val > lim else "down to"
         parts.append(f"{label} {way} {val:.3g}{(' ' + unit) if unit else ''} (fitted data: {lim:.3g})")
     name = getattr(getattr(track, "meta", None), "name", "") or ""
-    return (f"the prediction{f' {name!r}' if name else ''} leaves the fitted data's envelope for {total:.0f} s ({100 * total / span:.0f} % of the "
+    what = f"the prediction {name!r}" if name else "the prediction"
+    return (f"{what} leaves the fitted data's envelope for {total:.0f} s ({100 * total / span:.0f} % of the "
             f"run, {len(exits)} segment(s)): " + ", ".join(parts) + "; it is an extrapolation there")
 
 

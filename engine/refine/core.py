@@ -4,9 +4,10 @@ tracks, replaying the measured rudder and rps (docs/identification.md#output-err
 
 Multiple shooting: every track is cut into segments of ``segment`` seconds (default ``lengths`` = 7
 L/U, the time to sail seven ship lengths at the data's median speed; several lengths cut every track
-once per length, all segments in one objective); each segment is simulated from the measured state (psi, u, v, r) at its start with the measured rudder angle and
-rps, so an error early in a track does not carry into the rest of it and a model that would drift
-away on a whole-track replay can still be corrected.  The objective is
+once per length, all segments in one objective); each segment is simulated from the measured state
+(psi, u, v, r) at its start with the measured rudder angle and rps, so an error early in a track
+does not carry into the rest of it and a model that would drift away on a whole-track replay can
+still be corrected.  The objective is
 
     J(p) = mean over the samples of every segment set and (psi, r, v, u) of
            (simulated - measured)^2 / scale^2  +  mu * mean(p^2)
