@@ -15,9 +15,14 @@ Figures (median of >= 10 repeats, time.perf_counter, one warm-up call first):
   (b) the fit only, on cached regression data (regression_data once, then fit(..., data=df)),
       and regression_data alone;
   (c) each prediction at the default dt and at dt = 1 s.
+  (d) measured tracks, when ../shared/data/kvlcc2_simman2008 is present: the default fit of the ten
+      HSVA zig-zags (switching heading >= 5 deg; RTS smoothing, the regularisation chosen by
+      leave-one-track-out replay, docs/identification.md#measured-tracks) and its output-error
+      refinement (`shipid fit --refine`), median of 3; each track's rows compressed by QR for the
+      cross-validation's solves (engine/regression/fit.py `reduced_systems`; before: 12-13 s).
 Then cProfile of the slowest part, top 10 functions by cumulative time (and by own time).
 
-Run:  python benchmarks/identification_speed.py [--repeats N]     (about 15 s)
+Run:  python benchmarks/identification_speed.py [--repeats N]     (about 15 s, + ~40 s with (d))
 """
 from __future__ import annotations
 
@@ -37,6 +42,7 @@ from shipid.engine.ship import load_ship
 from shipid.engine.sim import FittedModel, TurningCircle, ZigZag, default_dt, predict
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_tracks"
+SIMMAN = Path(__file__).resolve().parents[2] / "shared" / "data" / "kvlcc2_simman2008"
 TRACKS = ("acceleration", "zigzag_10_10_starboard", "zigzag_20_20_starboard", "turning_35_starboard")
 MANOEUVRES = (("turning 35", TurningCircle(35)), ("zig-zag 10/10", ZigZag(10)), ("zig-zag 20/20", ZigZag(20)))
 TARGET_MS = 100.0
@@ -63,6 +69,39 @@ def table(headers, rows):
 
 def verdict(ms):
     return f"{ms / TARGET_MS:.2f}x target ({'OK' if ms <= TARGET_MS else 'over'})"
+
+
+def measured_fit(repeats: int = 3) -> None:
+    """(d): the default fit and refinement of the ten HSVA zig-zags (module docstring)."""
+    import warnings
+
+    import shipid
+
+    files = [p for p in sorted(SIMMAN.glob("HSVA_*.dat")) if not p.stem.endswith("_01")]
+    if not files:
+        print("\n(d) measured tracks: skipped (../shared/data/kvlcc2_simman2008 not present)")
+        return
+    ship = load_ship("kvlcc2_simman")
+    tracks = [shipid.read_track(p, format="simman-hsva") for p in files]
+    rows = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")      # the fit's own warnings are not the point here
+        shipid.fit(tracks[:2], ship)         # compile / warm up
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fit = shipid.fit(tracks, ship)
+            t1 = time.perf_counter()
+            shipid.refine(fit, tracks, ship=ship)
+            rows.append((t1 - t0, time.perf_counter() - t1))
+    prov = dict(fit.provenance)
+    n_cand = len(prov["added_mass_cv"])
+    fit_s, ref_s = (statistics.median(c) for c in zip(*rows))
+    print(f"\n(d) measured tracks: {len(tracks)} HSVA zig-zags, {prov['rows']} regression rows, default options "
+          f"({n_cand} regularisation candidates cross-validated over the tracks), median of {repeats}")
+    table(["part", "median s"],
+          [["fit (kinematics, RTS smoothing, cross-validation, SVD)", f"{fit_s:.2f}"],
+           ["refinement (shooting solve, acceptance check, moves)", f"{ref_s:.2f}"],
+           ["fit --refine, both", f"{fit_s + ref_s:.2f}"]])
 
 
 def main(argv=None) -> int:
@@ -127,6 +166,8 @@ def main(argv=None) -> int:
            "diverged"], rows)
     print(f"\n    predictions are {100 * tot_a / ms_pipe:.0f} % of (a) at the default dt; budget left for them "
           f"after the fit: {TARGET_MS - ms_fit_full:.1f} ms")
+
+    measured_fit()
 
     parts = {"regression_data": (ms_rd, lambda: identify.regression_data(tracks, ship, settings)),
              "fit (cached data)": (ms_fit, lambda: identify.fit(tracks, ship, lar35, settings, data=data))}

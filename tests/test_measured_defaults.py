@@ -113,3 +113,38 @@ def test_clean_tracks_keep_the_plain_fit(ship, clean):
     prov = dict(res.provenance)
     assert set(prov["filter_used"].values()) == {"none"} and prov["ridge_used"] == 0.0
     assert prov["added_mass_used"].startswith("auto: clean tracks; fitted from the data")
+
+
+@pytest.mark.parametrize("set_name", ["lar35", "mmg"])
+def test_cross_validation_on_compressed_tracks_solves_as_the_full_rows(ship, noisy, set_name):
+    """The regularisation's cross-validation solves on each track's rows compressed by QR
+    (`reduced_systems`).  Reference: the same solve on the full rows, for every leave-one-track-out
+    mask, with and without ridge and added-mass prior, unequal track weights and (mmg) the
+    added-mass coupling iteration.  QR keeps A^T A and A^T b, so the coefficients and singular
+    values agree to rounding: 1e-9 relative (the condition number here is ~1e4, eps ~2e-16)."""
+    from shipid.engine.regression import FitSettings, preset, regression_data
+    from shipid.engine.regression.fit import equation_systems, reduced_systems, solve_systems
+
+    st = FitSettings(filter="rts").validated()
+    data = regression_data(noisy, ship, st, weights=(1.0, 2.0, 0.5))
+    tid = data["track"].to_numpy()
+    pri = {"Xudot": (-1e6, 1.0), "Yvdot": (-1e7, 0.1)}
+    full = equation_systems(data, ship, preset(set_name), st, {})
+    red, tid_red = reduced_systems(full, tid)
+    assert len(tid_red) < len(tid) / 50                     # what makes the solves cheap
+    for ridge in (0.0, 1e-3):
+        for prior in (None, pri):
+            s = dataclasses.replace(st, ridge=ridge)
+            for left_out in (None, 0, 1, 2):
+                rows, rows_red = (None, None) if left_out is None else (tid != left_out, tid_red != left_out)
+                ref = solve_systems(full, s, rows, prior=prior)
+                got = solve_systems(red, s, rows_red, prior=prior)
+                for a, b, sy in zip(ref, got, full):
+                    assert a.names == b.names
+                    # compared as column-scaled coefficients (each one's share of the equation's force)
+                    A = sy.A if rows is None else sy.A[rows]
+                    sw = sy.sw if rows is None else sy.sw[rows]
+                    norm = np.linalg.norm(A * sw[:, None], axis=0)
+                    xa, xb = np.asarray(a.values) * norm, np.asarray(b.values) * norm
+                    np.testing.assert_allclose(xb, xa, rtol=1e-9, atol=1e-9 * np.max(np.abs(xa)))
+                    np.testing.assert_allclose(b.singular_values, a.singular_values, rtol=1e-9)

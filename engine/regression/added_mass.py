@@ -178,7 +178,7 @@ def _coefficients(eqs, extra: dict) -> dict:
 
 def cross_validate(settings, ship, terms, data, fixed, values, candidates, tracks, progress=None) -> list:
     """[(weight, ridge, mean normalised replay error or inf if not eligible)] (module docstring)."""
-    from .fit import equation_systems, solve_systems
+    from .fit import equation_systems, reduced_systems, solve_systems
 
     track_ids = sorted(set(data[TRACK_COL])) if TRACK_COL in data else [0]
     by_id = {i: tr for i, tr in enumerate(tracks)} if tracks else {}
@@ -186,9 +186,16 @@ def cross_validate(settings, ship, terms, data, fixed, values, candidates, track
     if not folds:
         raise InputError("the regularisation is chosen by replaying the tracks: pass the tracks with the data, "
                          "or give added_mass_weight and ridge")
-    systems_free = equation_systems(data, ship, terms, settings, fixed)
-    systems_fixed = equation_systems(data, ship, terms, settings, {**fixed, **values}) if values else systems_free
     tid = data[TRACK_COL].to_numpy() if TRACK_COL in data else np.zeros(len(data), int)
+    # every solve below is on whole tracks: each track's rows compressed once (QR) to a few rows
+    # with the same least-squares solution (`reduced_systems`)
+    systems_free, tid_red = reduced_systems(equation_systems(data, ship, terms, settings, fixed), tid)
+    block = len(tid_red) // max(len(set(tid.tolist())), 1)
+    systems_fixed = (reduced_systems(equation_systems(data, ship, terms, settings, {**fixed, **values}), tid, block)[0]
+                     if values else systems_free)
+    # a column of a frame with attrs deep-copies them on every lookup: the replays read a plain frame
+    plain = data.copy(deep=False)
+    plain.attrs = {}
     conditions = _conditions([by_id[i] for i in folds], ship)
     conditions_of = {i: _condition(by_id[i], ship) for i in folds}
     out = []
@@ -204,7 +211,7 @@ def cross_validate(settings, ship, terms, data, fixed, values, candidates, track
     for w, k in candidates:
         full = solve(w, k, None)
         done += 1
-        bad = diverging_manoeuvres(full, ship, settings.xg, conditions)
+        bad = diverging_manoeuvres(full, ship, settings.xg, conditions, first=True)
         if bad:
             out.append((w, k, math.inf, math.inf))
             done += len(folds)
@@ -213,8 +220,8 @@ def cross_validate(settings, ship, terms, data, fixed, values, candidates, track
             continue
         errs = []
         for i in folds:
-            co = full if len(folds) == 1 else solve(w, k, tid != i)
-            errs.append(prediction_error(co, by_id[i], data.loc[tid == i], ship, settings.xg, conditions_of.get(i)))
+            co = full if len(folds) == 1 else solve(w, k, tid_red != i)
+            errs.append(prediction_error(co, by_id[i], plain.loc[tid == i], ship, settings.xg, conditions_of.get(i)))
             done += 1
             if progress is not None:
                 progress(done / n_jobs, f"w {_w(w)}, k {k:g}: replayed {by_id[i].name}")
@@ -260,8 +267,9 @@ def _conditions(tracks, ship) -> list:
     return std + own
 
 
-def diverging_manoeuvres(coefficients: dict, ship, xg: bool, conditions) -> list:
-    """Labels of the conditions (`_conditions`) on which the set diverges (or is unphysical)."""
+def diverging_manoeuvres(coefficients: dict, ship, xg: bool, conditions, first: bool = False) -> list:
+    """Labels of the conditions (`_conditions`) on which the set diverges (or is unphysical); with
+    first=True only the first one (what eligibility needs: the remaining simulations are skipped)."""
     from ..sim import FittedModel, TurningCircle, simulate
 
     try:
@@ -274,21 +282,25 @@ def diverging_manoeuvres(coefficients: dict, ship, xg: bool, conditions) -> list
             res = simulate(ship, man, model=model, speed=speed, rps=rps, rudder_rate=rate)
         except InputError as e:
             bad.append(f"{label}: {e}")
+            if first:
+                break
             continue
         if res.diverged:
             bad.append(label)
         elif isinstance(man, TurningCircle) and not _turns_the_right_way(res.track, ship):
             bad.append(f"{label}: does not turn through 180 deg to its rudder side")
+        if first and bad:
+            break
     return bad
 
 
 def _turns_the_right_way(track, ship) -> bool:
     """A turning circle must reach 180 deg of heading change towards its rudder, with a positive
     tactical diameter (a set may stay bounded and still turn the wrong way or spiral in)."""
-    from ..metrics import track_metrics
+    from ..metrics import turning_metrics
 
     try:
-        td = track_metrics(track, ship.L).get("tactical_diameter_L")
+        td = turning_metrics(track.data, ship.L).tactical_diameter_L
     except (InputError, ValueError, IndexError):
         return False
     return td is not None and td > 0
@@ -301,7 +313,7 @@ def prediction_error(coefficients: dict, track, rows, ship, xg: bool, cond=None)
     set is unphysical or the simulation diverges."""
     if cond is None:
         return replay_error(coefficients, track, rows, ship, xg)
-    from ..sim import FittedModel, simulate
+    from ..sim import FittedModel, default_dt, simulate
 
     try:
         model = FittedModel(ship, tuple(coefficients.items()), xg=xg)
@@ -309,7 +321,7 @@ def prediction_error(coefficients: dict, track, rows, ship, xg: bool, cond=None)
         # a turn ending in a pull-out is the manoeuvre only up to the rudder release
         t_end = float(t[-1]) if cond.end_time is None else min(float(t[-1]), cond.end_time)
         res = simulate(ship, cond.manoeuvre, model=model, speed=cond.speed, rps=cond.rps, rudder_rate=cond.rudder_rate,
-                       duration=max(t_end - cond.execute_time, 1e-3), dt=float(np.median(np.diff(t))))
+                       duration=max(t_end - cond.execute_time, 1e-3), dt=default_dt(ship, cond.speed))
     except InputError:
         return DIVERGED_SCORE
     if res.diverged:

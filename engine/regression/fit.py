@@ -271,6 +271,48 @@ def solve_systems(systems: Sequence[EquationSystem], settings: FitSettings, rows
 MAX_COUPLING_ROUNDS = 25
 
 
+def reduced_systems(systems: Sequence[EquationSystem], groups: np.ndarray,
+                    block: int | None = None) -> tuple[list[EquationSystem], np.ndarray]:
+    """The systems compressed group by group (e.g. per track) by a QR factorisation, and the group of
+    each compressed row: what a cross-validation over whole groups solves hundreds of times.
+
+    For each group g, sw_g A_g = Q_g R_g; the compressed rows are R_g, with right-hand side
+    Q_g^T (sw_g b_g) and coupling regressors Q_g^T (sw_g phi_g) (the MMG form), padded with zero rows
+    to one block size for all equations (`block` rows per group, default the most columns of an
+    equation; give the same block to systems that must share a row mask).
+    Any union of whole groups keeps A^T A and A^T b, hence the column norms, the singular values and
+    the solution of the column-scaled truncated SVD, ridge and prior (`solve_equation`) to rounding;
+    the residual diagnostics of a compressed solve are not the data's (only the coefficients are
+    meant to be used).  Householder QR is backward stable column by column, so the unscaled columns
+    lose nothing that the column scaling in `solve_equation` would keep.
+    """
+    groups = np.asarray(groups)
+    ids = list(dict.fromkeys(groups.tolist()))
+    block = block or max((sy.A.shape[1] for sy in systems), default=0) or 1
+    if any(sy.A.shape[1] > block for sy in systems):
+        raise ValueError("reduced_systems: block smaller than an equation's number of columns")
+    members = [np.flatnonzero(groups == g) for g in ids]
+    out = []
+    for sy in systems:
+        n_cols = sy.A.shape[1]
+        A = np.zeros((block * len(ids), n_cols))
+        b = np.zeros(block * len(ids))
+        phis = [np.zeros(block * len(ids)) for _ in sy.coupling]
+        for k, rows in enumerate(members):
+            if not n_cols:
+                continue
+            w = sy.sw[rows]
+            Q, R = np.linalg.qr(sy.A[rows] * w[:, None], mode="reduced")
+            lo = k * block
+            A[lo:lo + R.shape[0]] = R
+            b[lo:lo + R.shape[0]] = Q.T @ (sy.b[rows] * w)
+            for ph, (_, phi) in zip(phis, sy.coupling):
+                ph[lo:lo + R.shape[0]] = Q.T @ (phi[rows] * w)
+        coupling = tuple((key, ph) for ph, (key, _) in zip(phis, sy.coupling))
+        out.append(replace(sy, A=A, b=b, sw=np.ones(len(b)), coupling=coupling))
+    return out, np.repeat(np.asarray(ids, dtype=groups.dtype), block)
+
+
 def _solve_system(sy: EquationSystem, settings: FitSettings, rows, prior, extra) -> EquationFit:
     """One equation; extra: the coupling force added to b (MMG form), unweighted, all rows."""
     b_all = sy.b if extra is None else sy.b + extra
