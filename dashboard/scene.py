@@ -22,6 +22,7 @@ MAX_CONTOURS = 400      # ship contours drawn per track (the first ones, from th
 MAX_LABELS = 200        # coordinate labels per axis of the grid
 BASE_RGB = (112, 72, 232)     # pinned baseline's prediction: violet
 OUTSIDE_RGB = (214, 51, 108)  # predicted segments outside the fitted envelope: crimson
+PLAN_REFS = 4                 # recent plan poses a drag is recognised as an orbit of (PlanView.orbited)
 SYMBOL_FRACTION = 0.03        # ship symbols are drawn at least this fraction of the track extent long
 MIN_TICKS = 4                 # coordinate labels per axis over the data at least (when the grid allows)
 TOPDOWN_COS = 0.9995          # |cos| of the view-to-nadir angle (~1.8 deg) below which a plan view is tilted
@@ -178,6 +179,13 @@ def axis_step(lo: float, hi: float, step: float) -> float:
     return step if n >= MIN_TICKS else step / 5
 
 
+def _same_pose(ref, pose) -> bool:
+    """Same look-at point and distance, within what an orbit keeps (2 % of the distance; 0.5 m and
+    1e-3 of it on the point)."""
+    (l0, d0), (look, dist) = ref, pose
+    return abs(dist - d0) <= 0.02 * d0 + 1e-3 and float(np.linalg.norm(np.asarray(look) - l0)) <= 1e-3 * d0 + 0.5
+
+
 def view_is_plan(wxyz, tol: float = TOPDOWN_COS) -> bool:
     """True if a camera (OpenCV convention: looks along +Z, image up = -Y) looks straight down
     with north (scene +Y) up in the image."""
@@ -284,6 +292,7 @@ class PlanView:
         self.overlay: dict = {}            # what the north arrow and scale bar show: {'scale_m', 'visible', ...}
         self._overlay_nodes = None
         self.plan_pose = None              # (look_at, distance) of the last top-down pose (set or seen)
+        self._plan_refs: list = []         # the last PLAN_REFS of them: a drag may orbit any (`orbited`)
         outline = hull_outline(self.L, self.B)
         # marker outline in scene axes at psi = 0 (body x forward -> north = scene Y)
         self._marker_poly = np.column_stack([outline[:, 1], outline[:, 0]])
@@ -625,24 +634,27 @@ class PlanView:
         camera.up_direction = (0.0, 0.0, 1.0)
         camera.position = pose["position"]        # position first: it drags look_at along,
         camera.look_at = pose["look_at"]          # then aim at the centre (viser 1.1 semantics)
-        self.plan_pose = (np.asarray(pose["look_at"], float),
-                          float(np.linalg.norm(np.subtract(pose["position"], pose["look_at"]))))
+        self._set_plan_pose(pose["look_at"], float(np.linalg.norm(np.subtract(pose["position"], pose["look_at"]))))
         self.set_view(pose["look_at"], pose["position"][2], pose["fov"], aspect)
 
+    def _set_plan_pose(self, look, dist: float) -> None:
+        self.plan_pose = (np.asarray(look, float), float(dist))
+        refs = [r for r in self._plan_refs if not _same_pose(r, self.plan_pose)]   # a repeat moves to the end
+        self._plan_refs = (refs + [self.plan_pose])[-PLAN_REFS:]
+
     def orbited(self, camera) -> bool:
-        """True if a reported camera pose is an orbit of the last plan pose (same look-at point,
-        same distance: what a drag does) and so should spring back; a plan pose becomes the new
-        reference.  Other poses -- e.g. the browser echoing its pose from before our camera fit
-        -- are left alone, so a late echo never undoes the fit."""
+        """True if a reported camera pose is an orbit of one of the recent plan poses (same look-at
+        point, same distance: what a drag does) and so should spring back; a plan pose becomes the
+        new reference.  Other poses (e.g. intermediate ones while our camera fit is applied) are
+        left alone, so they never undo the fit.  Several references, not only the last: the browser
+        may echo its pose from before our camera fit after the fit, and a drag at that moment
+        orbits the fitted pose, not the echoed one (the first-drag race of stop 19)."""
         look = np.asarray(camera.look_at, float)
         dist = float(np.linalg.norm(np.asarray(camera.position, float) - look))
         if view_is_plan(camera.wxyz):
-            self.plan_pose = (look, dist)
+            self._set_plan_pose(look, dist)
             return False
-        if self.plan_pose is None:
-            return False
-        l0, d0 = self.plan_pose
-        return abs(dist - d0) <= 0.02 * d0 + 1e-3 and float(np.linalg.norm(look - l0)) <= 1e-3 * d0 + 0.5
+        return any(_same_pose(ref, (look, dist)) for ref in self._plan_refs)
 
     def snap_to_plan(self, camera) -> bool:
         """Turn a tilted or rotated camera back to north-up top-down about the same look-at point
@@ -657,5 +669,5 @@ class PlanView:
         camera.up_direction = (0.0, 0.0, 1.0)
         camera.position = pos
         camera.look_at = look_at
-        self.plan_pose = (np.asarray(look_at, float), dist)
+        self._set_plan_pose(look_at, dist)
         return True

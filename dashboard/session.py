@@ -39,13 +39,14 @@ from .guard import Budget, ClientGuard, Limits, Notifier
 from .pipeline import Pipeline, Results, default_settings, manoeuvre_options
 from .refinement import RefinedSet, RefineJob, fit_part, refine_threads
 from .results import ResultsPanel
-from .scene import PlanView
+from .scene import PlanView, view_is_plan
 from .uncertainty import BootstrapSession
 
 _ids = itertools.count(1)
 LOG_LEN = 10_000            # entries kept in each per-session log (latencies, stage log, notifications)
 
 
+STRAY_RECHECK_S = 0.6      # a tilted plan view that is no drag, still there this long: fit again
 RAIL_PX = 36               # viser's rail of a minimised docked column
 
 
@@ -145,6 +146,7 @@ class Session(BootstrapSession):
         self._window_w = None             # browser window width (px) the layout was made for
         self._layout_t = time.monotonic()  # when the layout was last sent
         self._layout_candidate = None     # (window width estimate, since when) awaiting confirmation
+        self._canvas_before = None        # canvas width (px) reported when the layout was sent
         try:
             gui.main_panel.dock_left()
             self.panel.dock()
@@ -159,6 +161,8 @@ class Session(BootstrapSession):
             pass
         self.plan = PlanView(scene, ship, prefix=f"/plan{self.id}")
         self._fitted_pose = None          # (aspect, position) of our last camera fit
+        self._stray_timer = None          # pending `_recheck_stray_view`
+        self.refits = 0                   # stray tilted views replaced by a camera fit
         if client is not None:
             try:                        # a plan view of a ship track needs kilometres of orbit range
                 client.camera.max_orbit_distance = 1e6
@@ -381,6 +385,10 @@ class Session(BootstrapSession):
             return
         old, self.layout = self.layout, lay
         self._layout_t = time.monotonic()
+        try:
+            self._canvas_before = int(self.client.camera.image_width) if self.client is not None else None
+        except Exception:                                          # noqa: BLE001 - not reported yet
+            self._canvas_before = None
         left, right, mini = lay
         self.gui.main_panel.set_width(left)
         self.panel.panel.set_width(right)
@@ -404,6 +412,13 @@ class Session(BootstrapSession):
         # would be wrong, and re-minimising would fight them; so only a wider window counts then)
         if time.monotonic() - self._layout_t < 2.0:
             return                        # the docks are still being applied: transient canvas sizes
+        if self._canvas_before is not None:
+            # the canvas still as wide as when the docks were sent: the browser has not applied them
+            # yet (a freshly loaded page can take more than 4 s), so the estimate would be wrong
+            if abs(c - self._canvas_before) <= 2:
+                self._layout_candidate = None
+                return
+            self._canvas_before = None
         w = c + left + (RAIL_PX if mini else right)
         wider = bool(self._window_w) and w > 1.15 * self._window_w
         narrower = not mini and c < 0.3 * w
@@ -802,13 +817,20 @@ class Session(BootstrapSession):
         we put it; a camera the user moved is left alone."""
         if self._closed:
             return
+        stray = False
         try:
             with self._scene_lock:
-                if not self.view["3d"] and self.plan.orbited(camera) and self.plan.snap_to_plan(camera):
-                    self.snaps += 1
+                if not self.view["3d"]:
+                    if self.plan.orbited(camera):
+                        if self.plan.snap_to_plan(camera):
+                            self.snaps += 1
+                    else:
+                        stray = not view_is_plan(camera.wxyz)
                 self._show_overlay(camera)
         except Exception:                                          # noqa: BLE001 - cosmetic
             pass
+        if stray:
+            self._recheck_stray_view()
         try:
             self._check_layout(camera)
         except Exception:                                          # noqa: BLE001 - cosmetic
@@ -854,6 +876,28 @@ class Session(BootstrapSession):
                 self.plan.set_time(self.view["time"])
             if refit and self.client is not None:
                 self._fit_camera_checked(tries=4)
+
+    def _recheck_stray_view(self) -> None:
+        """A tilted pose in the plan view that is no drag of a plan pose: an intermediate one while
+        our camera fit is applied (a later report shows the fit), or the browser's own initial camera
+        when it mounted its viewer after our fit had been sent (the check of `_fit_camera_checked`
+        saw only the pose we set).  If it is still there STRAY_RECHECK_S later, fit the camera again."""
+        if self._stray_timer is not None or self._closed:
+            return
+
+        def check():
+            self._stray_timer = None
+            try:
+                cam = self.client.camera
+                if self._closed or self.view["3d"] or view_is_plan(cam.wxyz) or self.plan.orbited(cam):
+                    return
+            except Exception:                                      # noqa: BLE001 - camera gone
+                return
+            self.refits += 1
+            self._fit_camera_checked(tries=2)
+        self._stray_timer = threading.Timer(STRAY_RECHECK_S, check)
+        self._stray_timer.daemon = True
+        self._stray_timer.start()
 
     def _fit_camera_checked(self, tries: int) -> None:
         """Fit the camera; a browser that is still mounting its viewer can drop the first camera

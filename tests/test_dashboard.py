@@ -448,6 +448,50 @@ def test_plan_view_readable_on_a_long_narrow_track():
         server.stop()
 
 
+def test_a_drag_while_the_camera_is_refitted_springs_back():
+    """The first-drag race: the dock correction refits the camera (a new plan pose), the browser then
+    echoes its pose from before the fit, and the user's drag orbits the fitted pose.  That drag is an
+    orbit of a recent plan pose: it is turned back to top-down about the fitted point at the fitted
+    distance.  A tilted pose about a point and distance that were never a plan pose (an intermediate
+    while a fit is applied) is left alone."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from shipid.engine.ship import load_ship
+    ship = load_ship("kvlcc2")
+    t = np.arange(0.0, 600.0, 1.0)
+    df = pd.DataFrame({"t_s": t, "x_m": 400.0 * np.sin(t / 100.0), "y_m": 6.0 * t, "psi_rad": 0.0 * t})   # east-west
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        pv = S.PlanView(server.scene, ship, prefix="/t")
+        pv.update(df, df, 10.0, "ref", "pred")
+        plan_q = (0.0, 1.0, 0.0, 0.0)
+        cam = SimpleNamespace(aspect=1.6, max_orbit_distance=1e6, far=0.0, near=0.0, fov=0.0, up_direction=None,
+                              position=None, look_at=None, wxyz=plan_q)
+        pv.fit_camera(cam)
+        old_look, old_pos = np.asarray(cam.look_at, float), np.asarray(cam.position, float)
+        cam.aspect = 0.6                                   # the docks corrected: a narrower canvas
+        pv.fit_camera(cam)
+        look = np.asarray(cam.look_at, float)
+        dist = float(np.linalg.norm(np.asarray(cam.position, float) - look))
+        assert abs(dist - np.linalg.norm(old_pos - old_look)) > 0.1 * dist     # two different plan poses
+        assert not pv.orbited(SimpleNamespace(wxyz=plan_q, look_at=old_look, position=old_pos))   # the echo
+        tilt = math.radians(10)
+        q = (-math.sin(tilt / 2), math.cos(tilt / 2), 0.0, 0.0)
+        drag = SimpleNamespace(wxyz=q, look_at=tuple(look), up_direction=None,
+                               position=tuple(look + dist * np.array([0.0, -math.sin(tilt), math.cos(tilt)])))
+        assert pv.orbited(drag) and pv.snap_to_plan(drag)
+        pos, at = S.plan_pose(look, dist)
+        np.testing.assert_allclose(drag.position, pos, atol=1e-6 * dist)
+        np.testing.assert_allclose(drag.look_at, at, atol=1e-6 * dist)
+        elsewhere = SimpleNamespace(wxyz=q, look_at=tuple(look + [3000.0, 0.0, 0.0]),
+                                    position=tuple(look + [3000.0, 0.0, 0.0] + 0.5 * dist * np.array([0.0, -0.17, 0.98])))
+        assert not pv.orbited(elsewhere)
+    finally:
+        server.stop()
+
+
 def test_view_is_plan_and_snap_geometry():
     assert S.view_is_plan((0.0, 1.0, 0.0, 0.0))                   # looking down, north up
     tilt = math.radians(10)

@@ -412,19 +412,12 @@ def test_plan_view_stays_top_down_under_a_drag(browser, served, tmp_path):
         # the docks are corrected to the window on a canvas report that comes after the first
         # layout has settled, and the browser may send none until the canvas is touched: a first
         # drag makes it, so the picture compared below is of the final layout
+        # (that drag may coincide with the dock correction, which refits the camera, while the
+        # browser echoes its pose from before the fit: it must spring back all the same)
         drag()
         _settle(session)
         _stable_layout(page)
-        if not view_is_plan(session.client.camera.wxyz):
-            # known race: a drag that coincides with that dock correction (which refits the camera)
-            # is not recognised as an orbit and stays tilted; '3D view' on and off returns to the plan
-            toggle = page.get_by_text("3D view (allow tilting)")
-            for on in (True, False):
-                toggle.click()
-                end = time.monotonic() + 5
-                while session.view["3d"] != on and time.monotonic() < end:
-                    time.sleep(0.05)
-            _settle(session)
+        _settle(session)
         assert view_is_plan(session.client.camera.wxyz), session.client.camera.wxyz
         before = _stable_canvas(page, tmp_path / "plan_before_drag.png")
         snaps = session.snaps
