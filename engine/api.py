@@ -144,7 +144,9 @@ def simulate(ship: "str | Ship", manoeuvre="turning", **kw) -> "SimResult":
     Returns
     -------
     SimResult
-        ``.track`` (a Track), ``.diverged`` and ``.reason``.
+        ``.track`` (a Track), ``.diverged`` and ``.reason``.  For a ship file written by
+        ``shipid fit --ship-out`` (it has an [envelope]), a ShipidWarning says where the run leaves
+        the fitted data's envelope, and ``track.meta`` has ``envelope_exits``.
 
     Examples
     --------
@@ -155,9 +157,12 @@ def simulate(ship: "str | Ship", manoeuvre="turning", **kw) -> "SimResult":
     """
     from .sim import simulate as _simulate
     from .sim import standard_manoeuvre
+    from .sim.predict import envelope_guard
 
     man = standard_manoeuvre(manoeuvre) if isinstance(manoeuvre, str) else manoeuvre
-    return _simulate(load_ship(ship), man, **kw)
+    ship = load_ship(ship)
+    # an identified ship file (fit --ship-out) carries its data's envelope: say where the run leaves it
+    return envelope_guard(_simulate(ship, man, **kw), dict(ship.envelope), ship)
 
 
 def metrics(track: "Track", ship: "str | Ship | None" = None) -> "Metrics":

@@ -164,8 +164,13 @@ def cmd_simulate(args):
     from .sim import simulate
 
     check_output(args.out, args.force)
-    res = simulate(load_ship(args.ship), _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
+    ship = load_ship(args.ship)
+    res = simulate(ship, _manoeuvre(args), speed=args.speed, rps=args.rps, duration=args.duration,
                    dt=args.dt, method=args.method, name=Path(args.out).stem)
+    if ship.envelope:               # an identified ship file (fit --ship-out): where the run extrapolates
+        from .sim.predict import envelope_guard
+
+        res = envelope_guard(res, dict(ship.envelope), ship)
     return _finish_run(res, args, "model")
 
 

@@ -27,6 +27,7 @@ import dataclasses
 import functools
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -36,7 +37,7 @@ from conftest import SAMPLES
 import shipid
 from shipid.engine import cli
 from shipid.engine import columns as C
-from shipid.engine.errors import InputError
+from shipid.engine.errors import InputError, ShipidWarning
 from shipid.engine.metrics import track_metrics
 from shipid.engine.regression import FitSettings, decompose, fit, preset, reference_primed, regression_data
 from shipid.engine.regression.mmg_form import MMG_FIELDS, mmg_form_equivalent, ship_file_text, ship_from_fit
@@ -212,6 +213,40 @@ def test_ship_out_reproduces_the_fitted_model(tmp_path, capsys):
             if key in mb:
                 np.testing.assert_allclose(ma[key], mb[key], rtol=1e-9, err_msg=key)
         assert ("tactical_diameter_L" in mb) == (man[1] == "turning")
+
+
+def test_ship_out_carries_the_envelope_and_simulate_reports_leaving_it(tmp_path, capsys):
+    """The identified ship file has an [envelope]: the fit's state envelope, to the float.  With it,
+    `shipid simulate` and `shipid.simulate` report where a run leaves the fitted data, as `predict`
+    does with the coefficient set: fitted to two zig-zags, the 35 deg turn leaves it (drift, rudder),
+    a re-run of the fitted 10/10 zig-zag does not.  A bad [envelope] is refused with its field named."""
+    tracks = [SAMPLES / f"{n}.csv" for n in ("zigzag_10_10_starboard", "zigzag_20_20_port")]
+    coeffs, toml = tmp_path / "c.json", tmp_path / "identified.toml"
+    assert _run(["fit", *tracks, "--set", "mmg", "--h", "1", "--out", coeffs, "--ship-out", toml], capsys)[0] == 0
+    env = dict(dict(shipid.read_coefficients(coeffs).provenance)["envelope"])
+    ident = load_ship(str(toml))
+    assert dict(ident.envelope) == {k: tuple(v) for k, v in env.items()} and len(env) == 4
+    assert "[envelope]" in toml.read_text()
+    turn, zz = tmp_path / "turn.csv", tmp_path / "zz.csv"
+    code, _, err = _run(["simulate", "--ship", toml, "--manoeuvre", "turning", "--rudder", "35", "--out", turn], capsys)
+    assert code == 0 and "envelope" in err and "drift angle" in err and "rudder angle" in err, err
+    exits = dict(shipid.read_track(turn).meta.extra)["envelope_exits"]
+    assert exits and any("drift_deg" in dict(e)["quantities"] for e in exits)
+    code, _, err = _run(["simulate", "--ship", toml, "--manoeuvre", "zigzag", "--rudder", "10", "--out", zz], capsys)
+    assert code == 0 and "envelope" not in err, err
+    extra = dict(shipid.read_track(zz).meta.extra)
+    assert "envelope_exits" in extra and not extra["envelope_exits"]
+    with pytest.warns(ShipidWarning, match="envelope"):
+        shipid.simulate(str(toml), "turning")
+    # a ship file without one (a preset) simulates without the guard
+    assert "envelope_exits" not in dict(shipid.simulate("kvlcc2", "turning").track.meta.extra)
+    good = toml.read_text()
+    for bad, needle in (("drift_deg = [5.0, 1.0]", "drift_deg"), ("drift_deg = [1.0]", "drift_deg"),
+                        ("drift_deg = [0.0, 1.0]\nheave_m = [0.0, 1.0]", "heave_m")):
+        p = tmp_path / "bad.toml"
+        p.write_text(re.sub(r"drift_deg = \[[^\]]*\]", lambda m: bad, good))
+        with pytest.raises(InputError, match=r"\[envelope\].*" + needle):
+            load_ship(str(p))
 
 
 def test_ship_out_is_refused_before_any_work_and_nothing_is_written(tmp_path, capsys):

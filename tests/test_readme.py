@@ -65,10 +65,11 @@ def test_every_field_the_reader_accepts_is_documented(tmp_path):
     from shipid.engine.ship.schema import FIELDS
 
     doc = tomllib.loads(preset_toml("kvlcc2"))
-    sections = {f.section for f in FIELDS if f.section}
+    # [envelope] only in identified ship files (fit --ship-out): test_mmg_form reads every field of it
+    sections = {f.section for f in FIELDS if f.section} - {"envelope"}
     assert set(doc) - {"name", "description", "scale"} == sections
     for f in FIELDS:
-        if f.section:
+        if f.section and f.section != "envelope":
             assert f.key in doc[f.section] or f.key in ("m", "I_zG"), (f.section, f.key)
     p = tmp_path / "x.toml"
     p.write_text(preset_toml("kvlcc2"))

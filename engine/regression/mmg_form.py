@@ -97,6 +97,12 @@ def ship_document_from_fit(result, ship: Ship, *, name: str | None = None) -> tu
 
         ship = apply_factors(ship, factors)
     doc = ship_document(ship)
+    # the state envelope of the fitted data: `shipid simulate` with this file reports where a run
+    # leaves it, as `predict` does with the coefficient set (docs/identification.md#extrapolation)
+    env = dict(result.provenance).get("envelope") or {}
+    doc.pop("envelope", None)
+    if env:
+        doc["envelope"] = {k: [float(lo), float(hi)] for k, (lo, hi) in env.items()}
     hull = dict(doc.get("hull") or {})
     fixed = {n for e in result.equations for n, _ in e.fixed}
     how = {}
@@ -161,6 +167,8 @@ def _header(result, ship: Ship, how: dict) -> str:
     if factors:
         lines.append("rudder/propeller factors of the set applied to [rudder] f_alpha, gamma_R and [propeller] w_P0: "
                      + ", ".join(f"{k} {v:.6g}" for k, v in factors))
+    if dict(result.provenance).get("envelope"):
+        lines.append("[envelope]: the state envelope of the fitted data; shipid simulate warns where a run leaves it")
     unresolved = sum(len(e.unresolved) for e in result.equations)
     if unresolved:
         lines.append(f"warning: the fit has {unresolved} unresolved direction(s); see its coefficient file")

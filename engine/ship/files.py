@@ -77,7 +77,7 @@ def ship_from_dict(doc: dict, where: str = "ship") -> Ship:
         return replace(ship, name=str(doc.get("name", ship.name)),
                        description=str(doc.get("description", ship.description)), scale=lam, approach_speed=U0)
 
-    sections = {"particulars", "mass", "propeller", "rudder", "hull", "operation"}
+    sections = {"particulars", "mass", "propeller", "rudder", "hull", "operation", "envelope"}
     _check_unknown(doc, (top - {"base", "rho", "approach_speed"}) | sections, where)
 
     def read(key, names, optional=()):
@@ -110,9 +110,29 @@ def ship_from_dict(doc: dict, where: str = "ship") -> Ship:
     op = _section(doc, "operation", where)
     _check_unknown(op, {f.key for f in fields_of("operation")}, f"{where} [operation]")
     U0 = _checked(op, "approach_speed", f"{where} [operation]", "operation")
+    env = _envelope(doc["envelope"], f"{where} [envelope]") if "envelope" in doc else ()
     return Ship(name=str(doc.get("name", "ship")), description=str(doc.get("description", "")),
                 scale=_checked(doc, "scale", where, "", default=1.0), particulars=part,
-                mass=mass, propeller=prop, rudder=rudder, hull=hull, approach_speed=U0)
+                mass=mass, propeller=prop, rudder=rudder, hull=hull, approach_speed=U0, envelope=env)
+
+
+def _envelope(sec, where: str) -> tuple:
+    """((quantity, (low, high)), ...) of an [envelope] section: each field two finite numbers, low <= high."""
+    if not isinstance(sec, dict):
+        raise InputError(f"{where}: must be a section of [low, high] pairs")
+    _check_unknown(sec, {f.key for f in fields_of("envelope")}, where)
+    out = []
+    for f in fields_of("envelope"):
+        if f.key not in sec:
+            continue
+        val = sec[f.key]
+        ok = (isinstance(val, list) and len(val) == 2
+              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in val))
+        if not ok or val[0] > val[1]:
+            raise InputError(f"{where}: field '{f.key}' must be [low, high], two finite numbers with low <= high, "
+                             f"got {str(val)[:60]}")
+        out.append((f.key, (float(val[0]), float(val[1]))))
+    return tuple(out)
 
 
 def available_ships() -> list[str]:
@@ -212,6 +232,8 @@ def ship_document(ship: Ship) -> dict:
            "operation": {"approach_speed": ship.approach_speed}}
     if ship.hull is not None:
         doc["hull"] = {f.name: getattr(ship.hull, f.name) for f in fields(HullMMG)}
+    if ship.envelope:
+        doc["envelope"] = {k: [lo, hi] for k, (lo, hi) in ship.envelope}
     return doc
 
 

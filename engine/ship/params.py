@@ -93,6 +93,9 @@ class Ship:
     rudder: Rudder
     hull: HullMMG | None    # reference MMG hull model (None if the ship only has propeller/rudder data)
     approach_speed: float   # m/s
+    # ((quantity, (low, high)), ...): the state envelope of the data an identified ship file was fitted
+    # to ([envelope] of `shipid fit --ship-out`; engine/envelope.py); () for a ship that is not fitted
+    envelope: tuple = ()
     # where it was read from: "preset:NAME", an absolute file path, or "" (built in Python); not part
     # of the ship's identity (equality, hashing): the same ship read from two places is the same ship
     source: str = field(default="", compare=False)

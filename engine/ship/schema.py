@@ -18,7 +18,7 @@ class FileField:
     unit: str
     required: str      # "required", "optional: ...", or how it may be replaced
     feeds: str         # what the value is used for
-    check: str = ""    # "positive" | "nonneg" | "fraction" (in [0, 1)) | "angle" (0 < x <= 90)
+    check: str = ""    # "positive" | "nonneg" | "fraction" (in [0, 1)) | "angle" (0 < x <= 90) | "range" ([low, high])
 
 
 _F = FileField
@@ -78,6 +78,11 @@ FIELDS = (
                 "N_v", "N_r", "N_vvv", "N_vvr", "N_vrr", "N_rrr")),
     _F("operation", "approach_speed", "m/s", "required", "approach speed: default speed of every manoeuvre, "
        "U of the primes, rps trim", "positive"),
+    *(_F("envelope", k, u, "section optional (written by `shipid fit --ship-out`)",
+         f"[low, high] {what} of the data the ship was identified from: simulations report where they leave it",
+         "range")
+      for k, u, what in (("drift_deg", "deg", "drift angle"), ("yaw_rate_nd", "- (r L / U)", "yaw rate"),
+                         ("speed_ratio", "- (U / approach_speed)", "speed ratio"), ("rudder_deg", "deg", "rudder angle"))),
 )
 
 

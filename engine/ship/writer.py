@@ -2,9 +2,10 @@
 `files.load_ship` reads back to the same `Ship`.
 
 Only what ship files hold is written: top-level strings and numbers, then one table per section
-([particulars], [mass], ...) of strings and numbers.  Floats are written with Python's shortest
-round-trip representation (valid TOML: ``0.022``, ``1e-05``, ``3.20415e+08``), so reading the text
-gives the same float bits; strings are TOML basic strings (JSON escapes are a subset of TOML's).
+([particulars], [mass], ...) of strings and numbers ([envelope]: arrays of two numbers).  Floats
+are written with Python's shortest round-trip representation (valid TOML: ``0.022``, ``1e-05``,
+``3.20415e+08``), so reading the text gives the same float bits; strings are TOML basic strings
+(JSON escapes are a subset of TOML's).
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import math
 from ..errors import InputError
 
 #: section order of a ship file (docs/mmg_model.md#ship-files)
-SECTIONS = ("particulars", "mass", "propeller", "rudder", "hull", "operation")
+SECTIONS = ("particulars", "mass", "propeller", "rudder", "hull", "operation", "envelope")
 
 
 def _value(v, where: str) -> str:
@@ -28,6 +29,8 @@ def _value(v, where: str) -> str:
         return repr(v)
     if isinstance(v, str):
         return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        return "[" + ", ".join(_value(float(x), where) for x in v) + "]"     # [envelope] ranges
     raise InputError(f"ship file: {where} has a value of type {type(v).__name__}, not a number or text")
 
 

@@ -29,7 +29,12 @@ def _model_for(result, ship: Ship) -> FittedModel:
 def _guarded(res: SimResult, result, ship: Ship) -> SimResult:
     """The envelope guard (engine/envelope.py): where the prediction leaves the fitted data's state
     envelope -- a warning, and the segments in the track's metadata ('envelope_exits')."""
-    env = dict(getattr(result, "provenance", ()) or ()).get("envelope")
+    return envelope_guard(res, dict(getattr(result, "provenance", ()) or ()).get("envelope"), ship)
+
+
+def envelope_guard(res: SimResult, env, ship: Ship) -> SimResult:
+    """`_guarded` for an envelope {quantity: (low, high)} (a fit's, or an identified ship file's
+    [envelope]: `ship.envelope`); the run unchanged when there is none."""
     if not env:
         return res
     from dataclasses import replace
