@@ -26,6 +26,7 @@ Non-dimensional ("primed") values follow docs/conventions.md#non-dimensional-val
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -185,6 +186,13 @@ def parse_term(name: str | Term) -> Term:
         return name
     if not isinstance(name, str):
         raise InputError(f"coefficient name must be a string, got {_short(repr(name))}")
+    return _parse_name(name)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_name(name: str) -> Term:
+    """`parse_term` of a string (cached: a fit's cross-validation builds hundreds of models from the
+    same names; Term is frozen, and an invalid name raises every time, nothing is cached for it)."""
     name = name.strip()
     if not name:
         raise InputError(f"empty coefficient name; {_ALLOWED_TEXT}")
