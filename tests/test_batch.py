@@ -124,7 +124,10 @@ def test_batch_item_that_always_kills_its_worker_is_a_clear_error(scheduler):
         warnings.simplefilter("ignore", ShipidWarning)
         with pytest.raises(WorkerDiedError, match=rf"item {VICTIM}: its worker process died") as err:
             run_batch(_always_dies, range(5), workers=2, scheduler=scheduler)
-    assert time.perf_counter() - t0 < 30
+    # a guard against retrying for ever, not a timing (benchmarks/ time things): ~3 s here, but 31 s in
+    # one clean-clone CI run, where each of the MAX_ATTEMPTS new worker processes imports the fresh
+    # install's packages without a bytecode cache
+    assert time.perf_counter() - t0 < 120
     assert isinstance(err.value, InputError)
     assert f"{MAX_ATTEMPTS} times" in str(err.value)
     if scheduler is None:

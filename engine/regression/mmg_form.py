@@ -102,7 +102,7 @@ def ship_document_from_fit(result, ship: Ship, *, name: str | None = None) -> tu
     env = dict(result.provenance).get("envelope") or {}
     doc.pop("envelope", None)
     if env:
-        doc["envelope"] = {k: [float(lo), float(hi)] for k, (lo, hi) in env.items()}
+        doc["envelope"] = {k: [float(lo), float(hi)] for k, (lo, hi) in dict(env).items()}
     hull = dict(doc.get("hull") or {})
     fixed = {n for e in result.equations for n, _ in e.fixed}
     how = {}
