@@ -189,10 +189,10 @@ def cross_validate(settings, ship, terms, data, fixed, values, candidates, track
     tid = data[TRACK_COL].to_numpy() if TRACK_COL in data else np.zeros(len(data), int)
     # every solve below is on whole tracks: each track's rows compressed once (QR) to a few rows
     # with the same least-squares solution (`reduced_systems`)
-    systems_free, tid_red = reduced_systems(equation_systems(data, ship, terms, settings, fixed), tid)
-    block = len(tid_red) // max(len(set(tid.tolist())), 1)
-    systems_fixed = (reduced_systems(equation_systems(data, ship, terms, settings, {**fixed, **values}), tid, block)[0]
-                     if values else systems_free)
+    free = equation_systems(data, ship, terms, settings, fixed)
+    both = free + (equation_systems(data, ship, terms, settings, {**fixed, **values}) if values else [])
+    reduced, tid_red = reduced_systems(both, tid)        # one call: one block size, one row mask
+    systems_free, systems_fixed = reduced[:len(free)], (reduced[len(free):] or reduced[:len(free)])
     # a column of a frame with attrs deep-copies them on every lookup: the replays read a plain frame
     plain = data.copy(deep=False)
     plain.attrs = {}
